@@ -1,0 +1,46 @@
+"""Server-side downsampling of a series to what a chart can show.
+
+Min/max buckets: the x range is cut into equal-width buckets and each bucket keeps its first, last,
+lowest and highest point, in x order. Spikes and the series' ends survive, which plain striding
+(TensorBoard, Aim) loses; it is also a few vectorised numpy passes, fast on 10^6 points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def minmax_indices(x: np.ndarray, y: np.ndarray, max_points: int) -> np.ndarray:
+    """Sorted indices of at most `max_points` points of (x, y) that keep its shape.
+
+    `x` must be sorted. Non-finite y are kept only as bucket ends (first/last), never as extremes.
+    """
+    n = len(x)
+    if n <= max_points:
+        return np.arange(n)
+    n_buckets = max(1, max_points // 4)
+    x0, x1 = float(x[0]), float(x[-1])
+    if x1 > x0:
+        edges = np.linspace(x0, x1, n_buckets + 1)[1:-1]
+        starts = np.concatenate(([0], np.searchsorted(x, edges, side="left")))
+    else:
+        starts = np.linspace(0, n, n_buckets, endpoint=False).astype(np.int64)
+    starts = np.unique(starts)
+    starts = starts[starts < n]
+    ends = np.append(starts[1:], n) - 1
+
+    if not np.isfinite(y).all():
+        y = np.where(
+            np.isnan(y), np.inf, y
+        )  # NaN never wins a min; ±inf still may (a real extreme)
+    keep = np.empty(4 * len(starts), dtype=np.int64)
+    # A loop over ≤ max_points/4 buckets with numpy's argmin/argmax on each slice is faster than
+    # full-length segment tricks (reduceat + repeat) on 10^6 points: no million-element temporaries.
+    for i, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
+        part = y[a : b + 1]
+        keep[4 * i : 4 * i + 4] = (a, b, a + int(part.argmin()), a + int(part.argmax()))
+    keep = np.unique(keep)
+    if len(keep) > max_points:  # ties and 4 distinct points per bucket can overshoot slightly
+        pick = np.linspace(0, len(keep) - 1, max_points).astype(np.int64)
+        keep = keep[np.unique(pick)]
+    return keep

@@ -1,0 +1,236 @@
+"""The metric store: batch writes in one transaction, columnar downsampled reads, summaries.
+
+`write_batch` is the only write path (a single point is a batch of one), as in MLflow's store.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from sqlalchemy import Connection, case, func, insert, select
+from sqlalchemy.dialects import postgresql, sqlite
+
+from storage import models
+from storage.downsample import minmax_indices
+from storage.errors import InvalidBatch, NotFound
+from storage.series import Series, encode_values, pack, unpack, value_text
+
+M = models.MetricChunk.__table__
+L = models.LatestMetric.__table__
+B = models.MetricBatch.__table__
+
+
+def _dialect_insert(conn: Connection, table):
+    return (postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert)(table)
+
+
+def write_batch(
+    conn: Connection, run_id: int, batch: dict[str, Series], batch_id: str | None = None
+) -> int:
+    """Store a parsed batch inside the caller's transaction; returns the number of points written.
+
+    A batch id already stored for this run makes the call a no-op returning 0, so a client may
+    retry a batch whose answer it never saw without storing any point twice.
+    """
+    if conn.execute(select(models.Run.id).where(models.Run.id == run_id)).first() is None:
+        raise NotFound(f"run {run_id} not found")
+    total = sum(len(s) for s in batch.values())
+    if batch_id is not None:
+        if not isinstance(batch_id, str) or not 0 < len(batch_id) <= 64:
+            raise InvalidBatch("batch id must be a string of 1 to 64 characters", "batch_id")
+        stmt = _dialect_insert(conn, B).values(run_id=run_id, batch_id=batch_id, points=total)
+        if conn.execute(stmt.on_conflict_do_nothing()).rowcount == 0:
+            return 0
+    if not batch:
+        return 0
+    conn.execute(
+        insert(M),
+        [
+            {
+                "run_id": run_id,
+                "key": key,
+                "count": len(s),
+                "step_min": int(s.steps.min()),
+                "step_max": int(s.steps.max()),
+                "steps": pack(s.steps, "<i8"),
+                "values": pack(s.values, "<f8"),
+                "wall_times": pack(s.wall_times, "<f8"),
+            }
+            for key, s in batch.items()
+        ],
+    )
+    _update_latest(conn, run_id, batch)
+    return total
+
+
+def _update_latest(conn: Connection, run_id: int, batch: dict[str, Series]) -> None:
+    rows = []
+    for key, s in batch.items():
+        last = int(np.flatnonzero(s.steps == s.steps.max())[-1])  # latest step, last written wins
+        finite = s.values[np.isfinite(s.values)]
+        v = float(s.values[last])
+        rows.append(
+            {
+                "run_id": run_id,
+                "key": key,
+                "step": int(s.steps[last]),
+                "value": v if value_text(v) is None else None,
+                "value_text": value_text(v),
+                "wall_time": float(s.wall_times[last]),
+                "min_value": float(finite.min()) if len(finite) else None,
+                "max_value": float(finite.max()) if len(finite) else None,
+                "count": len(s),
+            }
+        )
+    stmt = _dialect_insert(conn, L)
+    ex = stmt.excluded
+    newer = ex.step >= L.c.step
+    stmt = stmt.on_conflict_do_update(
+        index_elements=[L.c.run_id, L.c.key],
+        set_={
+            "step": case((newer, ex.step), else_=L.c.step),
+            "value": case((newer, ex.value), else_=L.c.value),
+            "value_text": case((newer, ex.value_text), else_=L.c.value_text),
+            "wall_time": case((newer, ex.wall_time), else_=L.c.wall_time),
+            "min_value": case(
+                (L.c.min_value.is_(None), ex.min_value),
+                (ex.min_value < L.c.min_value, ex.min_value),
+                else_=L.c.min_value,
+            ),
+            "max_value": case(
+                (L.c.max_value.is_(None), ex.max_value),
+                (ex.max_value > L.c.max_value, ex.max_value),
+                else_=L.c.max_value,
+            ),
+            "count": L.c.count + ex.count,
+        },
+    )
+    conn.execute(stmt, rows)
+
+
+def _load(
+    conn: Connection, run_ids: Sequence[int], keys: Sequence[str] | None, after_step: int | None
+) -> dict[tuple[int, str], Series]:
+    q = select(M.c.id, M.c.run_id, M.c.key, M.c.steps, M.c["values"], M.c.wall_times).where(
+        M.c.run_id.in_(list(run_ids))
+    )
+    if keys:
+        q = q.where(M.c.key.in_(list(keys)))
+    if after_step is not None:
+        q = q.where(M.c.step_max > after_step)
+    parts: dict[tuple[int, str], list[tuple[bytes, bytes, bytes]]] = defaultdict(list)
+    # Compiled once, run on the raw DBAPI cursor: SQLAlchemy's per-row blob processing costs more
+    # than the query itself when a series is a few hundred 80 kB chunks.
+    # No ORDER BY: SQLite would then scan the table in id order instead of using the index; the
+    # few hundred chunks are put in write order here.
+    compiled = q.compile(conn, compile_kwargs={"literal_binds": True})
+    for _, run_id, key, s, v, w in sorted(conn.exec_driver_sql(str(compiled)).fetchall()):
+        parts[(run_id, key)].append((s, v, w))
+    out = {}
+    for rk, chunks in parts.items():
+        s = np.concatenate([unpack(c[0], "<i8") for c in chunks])
+        v = np.concatenate([unpack(c[1], "<f8") for c in chunks])
+        w = np.concatenate([unpack(c[2], "<f8") for c in chunks])
+        if len(s) > 1 and not (s[1:] >= s[:-1]).all():
+            order = np.argsort(s, kind="stable")
+            s, v, w = s[order], v[order], w[order]
+        if after_step is not None:
+            first = int(np.searchsorted(s, after_step, side="right"))
+            s, v, w = s[first:], v[first:], w[first:]
+        out[rk] = Series(s, v, w)
+    return out
+
+
+def series_json(s: Series, x: str, max_points: int | None) -> dict[str, Any]:
+    """One series as JSON columns, downsampled on `x` to at most `max_points` points."""
+    steps, values, walls = s.steps, s.values, s.wall_times
+    if x == "wall_time" and len(walls) > 1 and not (walls[1:] >= walls[:-1]).all():
+        order = np.argsort(walls, kind="stable")
+        steps, values, walls = steps[order], values[order], walls[order]
+    xs = walls if x == "wall_time" else steps
+    downsampled = max_points is not None and len(xs) > max_points
+    if downsampled:
+        keep = minmax_indices(xs, values, max_points)
+        steps, values, walls = steps[keep], values[keep], walls[keep]
+    return {
+        "step": steps.tolist(),
+        "value": encode_values(values),
+        "wall_time": walls.tolist(),
+        "count": len(s),
+        "downsampled": downsampled,
+    }
+
+
+def read_series(
+    conn: Connection,
+    run_ids: Iterable[int],
+    keys: Sequence[str] | None = None,
+    x: str = "step",
+    after_step: int | None = None,
+    max_points: int | None = 1000,
+) -> dict[int, dict[str, dict[str, Any]]]:
+    """`{run_id: {key: {"step": [...], "value": [...], "wall_time": [...], "count", "downsampled"}}}`."""
+    if x not in ("step", "wall_time"):
+        raise InvalidBatch("x must be 'step' or 'wall_time'", "x")
+    if max_points is not None and max_points < 4:
+        raise InvalidBatch("max_points must be at least 4", "max_points")
+    run_ids = list(run_ids)
+    out: dict[int, dict[str, dict[str, Any]]] = {r: {} for r in run_ids}
+    for (run_id, key), s in sorted(_load(conn, run_ids, keys, after_step).items()):
+        out[run_id][key] = series_json(s, x, max_points)
+    return out
+
+
+def read_full(
+    conn: Connection, run_id: int, keys: Sequence[str] | None = None
+) -> dict[str, Series]:
+    """Every point of a run's series, for CSV export."""
+    return {k: s for (_, k), s in sorted(_load(conn, [run_id], keys, None).items())}
+
+
+def summary(conn: Connection, run_ids: Sequence[int]) -> dict[int, dict[str, dict[str, Any]]]:
+    """Per run and key: latest value and its step, min, max and number of points."""
+    out: dict[int, dict[str, dict[str, Any]]] = {r: {} for r in run_ids}
+    q = select(L).where(L.c.run_id.in_(list(run_ids))).order_by(L.c.key)
+    for row in conn.execute(q):
+        out[row.run_id][row.key] = {
+            "latest": row.value if row.value_text is None else row.value_text,
+            "step": row.step,
+            "wall_time": row.wall_time,
+            "min": row.min_value,
+            "max": row.max_value,
+            "count": row.count,
+        }
+    return out
+
+
+def keys(conn: Connection, run_id: int) -> list[str]:
+    return list(
+        conn.execute(select(L.c.key).where(L.c.run_id == run_id).order_by(L.c.key)).scalars()
+    )
+
+
+def new_chunks(
+    conn: Connection, cursor: int, run_ids: Sequence[int] | None = None, limit: int = 2000
+) -> tuple[dict[int, dict[str, dict[str, Any]]], int]:
+    """Points stored since `cursor` (a chunk id), grouped by run and key, and the new cursor."""
+    q = select(M.c.id, M.c.run_id, M.c.key, M.c.steps, M.c["values"], M.c.wall_times).where(
+        M.c.id > cursor
+    )
+    if run_ids:
+        q = q.where(M.c.run_id.in_(list(run_ids)))
+    out: dict[int, dict[str, dict[str, Any]]] = defaultdict(dict)
+    for cid, run_id, key, s, v, w in conn.execute(q.order_by(M.c.id).limit(limit)):
+        cursor = max(cursor, cid)
+        cols = out[run_id].setdefault(key, {"step": [], "value": [], "wall_time": []})
+        cols["step"] += unpack(s, "<i8").tolist()
+        cols["value"] += encode_values(unpack(v, "<f8"))
+        cols["wall_time"] += unpack(w, "<f8").tolist()
+    return dict(out), cursor
+
+
+def max_chunk_id(conn: Connection) -> int:
+    return conn.execute(select(func.coalesce(func.max(M.c.id), 0))).scalar_one()

@@ -1,0 +1,170 @@
+"""Where a Tracker's data goes: straight into a Store, or over HTTP to the backend.
+
+Both sinks offer the same small set of calls; the Tracker adds buffering and batching on top.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+import httpx
+import orjson
+
+from storage.errors import NotFound, StorageError
+
+
+class SinkUnavailable(StorageError):
+    """The destination cannot be reached right now (worth retrying)."""
+
+
+class StoreSink:
+    """Writes through storage.Store (sqlite:/// or postgresql:// tracking URIs)."""
+
+    def __init__(self, store):  # noqa: ANN001 - storage.Store, imported lazily by the tracker
+        self.store = store
+
+    def create_run(self, **fields: Any) -> dict:
+        return self.store.create_run(**fields).to_dict()
+
+    def get_run(self, run_id: int) -> dict:
+        return self.store.get_run(run_id).to_dict()
+
+    def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
+        return self.store.write_batch(run_id, points, batch_id=batch_id)
+
+    def log_params(self, run_id: int, params: dict) -> None:
+        self.store.log_params(run_id, params)
+
+    def set_status(self, run_id: int, status: str) -> None:
+        self.store.set_status(run_id, status)
+
+    def log_event(self, run_id: int, kind: str, payload: dict, step: int | None) -> None:
+        self.store.log_event(run_id, kind, payload, step)
+
+    def save_artifact(
+        self, run_id: int, local_path: str, path: str, kind: str, step, metadata
+    ) -> dict:
+        return self.store.save_artifact(run_id, local_path, path, kind, step, metadata).to_dict()
+
+    def list_artifacts(self, run_id: int, kind: str | None) -> list[dict]:
+        return [a.to_dict() for a in self.store.list_artifacts(run_id, kind)]
+
+    def download_artifact(self, run_id: int, path: str, dest_dir: str) -> str:
+        return str(self.store.artifact_file(run_id, path))
+
+    def close(self) -> None:
+        self.store.close()
+
+
+class HttpSink:
+    """Talks to the backend's REST API (http:// tracking URIs)."""
+
+    def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0):
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.base = base_url.rstrip("/")
+        self.client = httpx.Client(base_url=self.base, headers=headers, timeout=timeout)
+
+    def _call(self, method: str, url: str, **kw: Any) -> httpx.Response:
+        try:
+            r = self.client.request(method, url, **kw)
+        except httpx.TransportError as e:  # refused, reset, timed out: the server may come back
+            raise SinkUnavailable(f"{self.base} unreachable: {e}") from e
+        if r.status_code >= 500 or r.status_code in (408, 429, 503):
+            raise SinkUnavailable(f"{method} {url}: HTTP {r.status_code}")
+        if r.status_code == 404:
+            raise NotFound(_detail(r))
+        if r.status_code >= 400:
+            raise StorageError(f"{method} {url}: HTTP {r.status_code}: {_detail(r)}")
+        return r
+
+    def create_run(self, **fields: Any) -> dict:
+        return self._call("POST", "/api/runs", json=fields).json()
+
+    def get_run(self, run_id: int) -> dict:
+        return self._call("GET", f"/api/runs/{run_id}").json()
+
+    def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
+        r = self._call(
+            "POST",
+            f"/api/runs/{run_id}/metrics",
+            content=orjson.dumps(points),
+            headers={"Content-Type": "application/json", "Idempotency-Key": batch_id},
+        )
+        return int(r.json().get("written", 0))
+
+    def log_params(self, run_id: int, params: dict) -> None:
+        self._call("POST", f"/api/runs/{run_id}/params", json={"params": params})
+
+    def set_status(self, run_id: int, status: str) -> None:
+        self._call("PATCH", f"/api/runs/{run_id}", json={"status": status})
+
+    def log_event(self, run_id: int, kind: str, payload: dict, step: int | None) -> None:
+        self._call(
+            "POST",
+            f"/api/runs/{run_id}/events",
+            json={"kind": kind, "payload": payload, "step": step},
+        )
+
+    def save_artifact(
+        self, run_id: int, local_path: str, path: str, kind: str, step, metadata
+    ) -> dict:
+        data = {"path": path, "kind": kind, "metadata": json.dumps(metadata or {})}
+        if step is not None:
+            data["step"] = str(step)
+        with open(local_path, "rb") as f:
+            files = {"file": (Path(path).name, f, "application/octet-stream")}
+            return self._call(
+                "POST", f"/api/runs/{run_id}/artifacts", data=data, files=files
+            ).json()
+
+    def list_artifacts(self, run_id: int, kind: str | None) -> list[dict]:
+        params = {"kind": kind} if kind else {}
+        return self._call("GET", f"/api/runs/{run_id}/artifacts", params=params).json()["data"]
+
+    def download_artifact(self, run_id: int, path: str, dest_dir: str) -> str:
+        dest = Path(dest_dir) / path
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        url = f"/api/runs/{run_id}/files/{quote(path)}"
+        try:
+            with self.client.stream("GET", url) as r:
+                if r.status_code == 404:
+                    raise NotFound(f"artifact {path!r} of run {run_id} not found")
+                if r.status_code >= 400:
+                    raise StorageError(f"GET {url}: HTTP {r.status_code}")
+                tmp = dest.with_name(dest.name + ".part")
+                with open(tmp, "wb") as f:
+                    for chunk in r.iter_bytes(1 << 20):
+                        f.write(chunk)
+                shutil.move(tmp, dest)
+        except httpx.TransportError as e:
+            raise SinkUnavailable(f"{self.base} unreachable: {e}") from e
+        return str(dest)
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def _detail(r: httpx.Response) -> str:
+    try:
+        d = r.json().get("detail")
+    except ValueError:
+        return r.text[:300]
+    return d if isinstance(d, str) else json.dumps(d)[:500]
+
+
+def retry(fn, *, deadline_s: float, first_wait: float = 0.2, max_wait: float = 5.0):  # noqa: ANN001
+    """Call `fn` until it stops raising SinkUnavailable or `deadline_s` passes (then re-raise)."""
+    wait, start = first_wait, time.monotonic()
+    while True:
+        try:
+            return fn()
+        except SinkUnavailable:
+            if time.monotonic() - start + wait > deadline_s:
+                raise
+            time.sleep(wait)
+            wait = min(max_wait, wait * 2)
