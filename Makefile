@@ -1,0 +1,37 @@
+# The two set-up commands (README): `make run` and `make test`. Both install everything first.
+# uv is bootstrapped with pip when it is missing; `python3 -m uv` works wherever pip put it.
+UV := $(shell command -v uv 2>/dev/null || echo "python3 -m uv")
+NPM ?= npm
+
+.PHONY: run test setup frontend lint format bench clean
+
+run: setup frontend
+	$(UV) run anycost serve
+
+test: setup frontend
+	$(UV) run pytest
+	@if [ -f frontend/package.json ]; then cd frontend && $(NPM) test --silent; fi
+
+setup:
+	@command -v uv >/dev/null 2>&1 || python3 -m uv --version >/dev/null 2>&1 || python3 -m pip install --quiet uv
+	$(UV) sync --frozen
+
+frontend:
+	@if [ -f frontend/package.json ]; then \
+		cd frontend && $(NPM) ci --no-audit --no-fund --loglevel=error && $(NPM) run build --silent; \
+	fi
+
+lint:
+	$(UV) run ruff check .
+	$(UV) run ruff format --check .
+
+format:
+	$(UV) run ruff format .
+	$(UV) run ruff check --fix .
+
+bench:
+	$(UV) run python bench/ingest.py --quick
+	$(UV) run python bench/learner.py --quick
+
+clean:
+	rm -rf frontend/dist frontend/node_modules .venv
