@@ -1,0 +1,167 @@
+"""The paper's maths, each against a small independent computation (issue 3's unit tests)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from trainer import losses
+from trainer.networks import Critic
+
+torch.manual_seed(0)
+GAMMA = 0.9
+
+
+def _retrace_by_definition(r, disc, v_next, q_t, c):
+    """Eq. 7 written as the truncated double sum, one t at a time (no recursion)."""
+    steps = len(r)
+    out = []
+    for t in range(steps):
+        total = q_t[t]
+        for j in range(t, steps):
+            weight = 1.0
+            for k in range(t + 1, j + 1):
+                weight *= disc[k - 1] * c[k]  # γ^{j−t} with terminals, Π c_k
+            delta = r[j] + disc[j] * v_next[j] - q_t[j]
+            total = total + weight * delta
+        out.append(total)
+    return torch.stack(out)
+
+
+def _seq(steps=5, batch=3):
+    r = torch.randn(steps, batch)
+    disc = torch.full((steps, batch), GAMMA)
+    v_next = torch.randn(steps, batch)
+    q_t = torch.randn(steps, batch)
+    return r, disc, v_next, q_t
+
+
+def test_retrace_matches_eq7_double_sum():
+    r, disc, v_next, q_t = _seq()
+    disc[2, 1] = 0.0  # a terminal inside one sequence
+    c = torch.rand(5, 3)
+    got = losses.retrace_targets(r, disc, v_next, q_t, c)
+    torch.testing.assert_close(got, _retrace_by_definition(r, disc, v_next, q_t, c))
+
+
+def test_retrace_with_full_traces_is_the_n_step_return():
+    # With c = 1 and an action-independent Q' (so Q'(s_t, a_t) = V(s_t)), the corrections
+    # telescope and Q^ret_t = Σ_k γ^k r_{t+k} + γ^{T−t} V(s_T).
+    r, disc, v_next, _ = _seq()
+    q_t = torch.cat([torch.randn(1, 3), v_next[:-1]])  # Q'(s_{t}, a_t) = V(s_t) for t ≥ 1
+    got = losses.retrace_targets(r, disc, v_next, q_t, torch.ones(5, 3))
+    steps = r.shape[0]
+    for t in range(steps):
+        n_step = (
+            sum(GAMMA**k * r[t + k] for k in range(steps - t)) + GAMMA ** (steps - t) * v_next[-1]
+        )
+        torch.testing.assert_close(got[t], n_step)
+
+
+def test_retrace_without_traces_is_one_step_td():
+    r, disc, v_next, q_t = _seq()
+    got = losses.retrace_targets(r, disc, v_next, q_t, torch.zeros(5, 3))
+    torch.testing.assert_close(got, r + GAMMA * v_next)
+
+
+def test_e_step_weights_are_softmax_of_q_over_temperature():
+    q = torch.randn(8, 4) * 3
+    log_t = torch.tensor(math.log(0.7), requires_grad=True)
+    weights, _ = losses.e_step(q, log_t, epsilon=0.1)
+    for b in range(4):
+        e = [math.exp(q[i, b].item() / 0.7) for i in range(8)]
+        expected = torch.tensor([v / sum(e) for v in e])
+        torch.testing.assert_close(weights[:, b], expected)
+
+
+@pytest.mark.parametrize("temperature", [0.05, 0.5, 5.0, 50.0])
+def test_temperature_dual_gradient_sign(temperature):
+    # dg/dη = ε − KL(q ‖ uniform): η must grow (negative gradient) while the weights are further
+    # from uniform than ε allows, and shrink otherwise.
+    q = torch.randn(10, 6) * 2
+    eps = 0.1
+    log_t = torch.tensor(math.log(temperature), requires_grad=True)
+    weights, dual = losses.e_step(q, log_t, eps)
+    dual.backward()
+    n = q.shape[0]
+    kl = (weights * torch.log(weights * n)).sum(0).mean().item()
+    assert log_t.grad is not None
+    assert math.copysign(1.0, log_t.grad.item()) == math.copysign(1.0, eps - kl)
+
+
+def test_m_step_kls_are_decoupled():
+    mean_old, std_old = torch.randn(5, 3), torch.rand(5, 3) + 0.2
+    new_mean, new_std = mean_old + torch.randn(5, 3), std_old * (1 + torch.rand(5, 3))
+    kl_mean, kl_cov = losses.decoupled_kl(mean_old, std_old, mean_old, new_std)
+    assert torch.all(kl_mean == 0) and torch.all(kl_cov > 0)
+    kl_mean, kl_cov = losses.decoupled_kl(mean_old, std_old, new_mean, std_old)
+    assert torch.all(kl_cov.abs() < 1e-6) and torch.all(kl_mean > 0)
+    # The two parts add up to torch's own KL(π_old ‖ π) when only one of them changes.
+    for mean, std in ((mean_old, new_std), (new_mean, std_old)):
+        full = torch.distributions.kl_divergence(
+            torch.distributions.Normal(mean_old, std_old), torch.distributions.Normal(mean, std)
+        ).sum(-1)
+        torch.testing.assert_close(sum(losses.decoupled_kl(mean_old, std_old, mean, std)), full)
+
+
+def _train_lambda(q_r: float, v_bar: float, steps: int):
+    lam_min, lam_max = losses.lambda_bounds(1e-3, -3.0)
+    critic = Critic(3, 1, (16, 16), n_costs=1, lambda_init=lam_max)
+    opt = torch.optim.Adam(critic.parameters(), lr=1e-2)
+    x = torch.randn(32, 3)
+    start = critic.lambda_raw(x).detach().clone()
+    trace = []
+    for _ in range(steps):
+        loss, lam = losses.lambda_loss(
+            critic.lambda_raw(x), torch.full((32,), q_r), v_bar, lam_min, lam_max
+        )
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        trace.append(lam.mean().item())
+    clamped = critic.lambda_raw(x).detach().clamp(lam_min, lam_max)
+    return start, trace, clamped, (lam_min, lam_max)
+
+
+def test_lambda_starts_at_max_and_falls_when_the_bound_holds():
+    start, trace, lam, (lo, hi) = _train_lambda(q_r=95.0, v_bar=90.0, steps=300)
+    assert (lo, hi) == (-3.0, pytest.approx(math.log(999.0)))
+    assert 1 / (math.exp(hi) + 1) == pytest.approx(1e-3)  # (exp(λ'_max) + 1)⁻¹ = ε
+    torch.testing.assert_close(start, torch.full_like(start, hi))
+    assert trace[-1] < trace[0] - 1.0
+    assert torch.all(lam >= lo) and torch.all(lam <= hi)
+    assert lam.mean().item() == pytest.approx(lo, abs=1e-6)  # pushed to and held at λ'_min
+
+
+def test_lambda_rises_when_the_bound_is_violated():
+    # Start from the bottom: satisfied first, then violated.
+    lam_min, lam_max = losses.lambda_bounds(1e-3, -3.0)
+    critic = Critic(3, 1, (16, 16), n_costs=1, lambda_init=lam_min)
+    opt = torch.optim.Adam(critic.parameters(), lr=1e-2)
+    x = torch.randn(32, 3)
+    values = []
+    for _ in range(300):
+        loss, lam = losses.lambda_loss(
+            critic.lambda_raw(x), torch.full((32,), 50.0), 90.0, lam_min, lam_max
+        )
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        values.append(lam)
+    assert values[-1].mean() > values[0].mean() + 1.0
+    assert all(torch.all((v >= lam_min) & (v <= lam_max)) for v in values)
+    assert values[-1].mean().item() == pytest.approx(lam_max, abs=1e-6)
+
+
+def test_constrained_q_is_bounded_by_its_two_terms():
+    q_r, q_c = torch.randn(1000) * 50, torch.rand(1000) * 30
+    v_bar = 10.0
+    lam = torch.linspace(-20, 20, 1000)
+    q = losses.constrained_q(q_r, q_c, v_bar, lam)
+    bound = torch.maximum((q_r - v_bar).abs(), q_c.abs())
+    assert torch.all(q.abs() <= bound + 1e-5)
+    # and it is the paper's fraction where that can be evaluated without overflow
+    e = torch.exp(lam)
+    torch.testing.assert_close(q, (e * (q_r - v_bar) - q_c) / (e + 1))

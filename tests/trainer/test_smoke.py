@@ -1,0 +1,138 @@
+"""Smoke tests with real physics and a real Tracker on SQLite: every task × method trains,
+logs its keys, resumes where it stopped, and two actor processes fill the replay."""
+
+from __future__ import annotations
+
+import io
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from storage.tracker import Tracker
+from trainer.config import METHODS, TrainConfig
+from trainer.loop import Trainer
+from trainer.task_specs import TASK_SPECS
+
+# Small networks and batches so 300 steps take seconds; the maths is the same.
+FAST = dict(
+    steps=300, learning_starts=150, eval_every=300, eval_episodes=1, eval_max_steps=30,
+    log_every=100, checkpoint_every=10_000, policy_hidden=(32, 32), critic_hidden=(32, 32),
+    batch_size=8, seq_len=3, num_samples=4, eval_grid=2,
+)  # fmt: skip
+
+COMMON_KEYS = {
+    "eval/sampled/reward_full", "eval/sampled/reward_last_half", "eval/sampled/penalty_full",
+    "eval/sampled/penalty_last_half", "eval/mean/reward_full", "eval/mean/penalty_last_half",
+    "critic/q_r_mean", "critic/q_c_mean", "critic/loss", "mpo/temperature", "mpo/kl_mean",
+    "mpo/kl_cov", "env/steps_per_s", "learner/updates_per_s",
+}  # fmt: skip
+LAGRANGE_KEYS = {
+    "lagrange/lambda_mean", "lagrange/lambda_std", "lagrange/lambda_min", "lagrange/lambda_max",
+    "lagrange/frac_at_max", "lagrange/frac_at_min", "lagrange/margin_mean",
+}  # fmt: skip
+
+
+def _tracker(tmp_path: Path) -> Tracker:
+    return Tracker.from_uri(f"sqlite:///{tmp_path / 'anycost.db'}", data_dir=tmp_path)
+
+
+def _latest(tmp_path: Path, run_id: int) -> dict[str, int]:
+    with sqlite3.connect(tmp_path / "anycost.db") as db:
+        rows = db.execute("SELECT key, step FROM latest_metrics WHERE run_id = ?", (run_id,))
+        return dict(rows.fetchall())
+
+
+def _train(tmp_path: Path, run_id: int | None = None, resume: bool = False, **kw):
+    cfg = TrainConfig(**{**FAST, **kw})
+    tr = _tracker(tmp_path)
+    tr.start_run(
+        config=cfg.model_dump(mode="json"), task=cfg.task, method=cfg.method, run_id=run_id
+    )
+    out = io.StringIO()
+    trainer = Trainer(cfg, tr, out=out)
+    if resume:
+        assert trainer.resume()
+    status = trainer.run()
+    tr.close()
+    return tr.run_id, status, trainer, out.getvalue()
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("task", sorted(TASK_SPECS))
+def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
+    extra = {"alpha": 1e-2} if "penalty" in method else {}
+    run_id, status, trainer, out = _train(tmp_path, task=task, method=method, **extra)
+    assert status == "succeeded"
+    assert trainer.env_steps == 300 and trainer.learner.updates > 0
+    keys = _latest(tmp_path, run_id)
+    expected = COMMON_KEYS | (LAGRANGE_KEYS if method.startswith("constrained") else set())
+    if TASK_SPECS[task].velocity_task:
+        expected.add("eval/sampled/overshoot")
+    assert expected <= keys.keys(), expected - keys.keys()
+    assert keys["eval/sampled/reward_full"] == 300
+    assert "step 300/300" in out and "ETA" in out
+
+
+def test_conditional_velocity_run_logs_each_target(tmp_path):
+    run_id, status, _, _ = _train(tmp_path, task="cheetah-velocity", target_range=(0.0, 1.0))
+    keys = _latest(tmp_path, run_id)
+    assert {"eval/sampled/z=0/overshoot", "eval/mean/z=1/reward_full"} <= keys.keys()
+    assert "lagrange/margin_mean" in keys
+
+
+def test_resume_continues_the_step_count(tmp_path):
+    run_id, _, first, _ = _train(tmp_path, steps=200, learning_starts=50)
+    run2, status, second, out = _train(
+        tmp_path, run_id=run_id, resume=True, steps=400, learning_starts=50
+    )
+    assert run2 == run_id and status == "succeeded"
+    assert "resumed" in out and "at step 200" in out
+    assert second.env_steps == 400
+    assert second.learner.updates > first.learner.updates  # optimiser state carried on
+    steps = _latest(tmp_path, run_id)
+    assert steps["eval/sampled/reward_full"] == 400
+    ckpts = _tracker(tmp_path)
+    ckpts.start_run(run_id=run_id)
+    assert [a["step"] for a in ckpts.list_artifacts(kind="checkpoint")] == [200, 400]
+    ckpts.close()
+
+
+def test_two_actor_processes_fill_the_replay(tmp_path):
+    _, status, trainer, _ = _train(tmp_path, actors=2, steps=400, learning_starts=200)
+    assert status == "succeeded"
+    assert [ring.size > 0 for ring in trainer.replay.rings] == [True, True]
+    assert len(trainer.replay) >= 400 and trainer.learner.updates > 0
+
+
+def test_cli_rejects_bad_arguments_with_one_line():
+    for argv in (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"]):
+        proc = subprocess.run(
+            [sys.executable, "-m", "trainer", *argv], capture_output=True, text=True, timeout=60
+        )
+        assert proc.returncode == 2
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: --"), proc.stderr
+
+
+def test_acting_policy_matches_the_torch_policy():
+    # The actor replays the policy in numpy; its log-probs feed Retrace's ratios π/b.
+    import numpy as np
+    import torch
+
+    from trainer.actor import Actor
+
+    actor = Actor(TrainConfig(**FAST), seed=0)
+    torch_policy = actor.policy.policy
+    for p in torch_policy.parameters():
+        p.data.normal_(0.0, 0.5)
+    actor.policy.load(torch_policy.state_dict())
+    obs = np.random.default_rng(1).standard_normal(actor.env.obs_size).astype(np.float32)
+    action, logp = actor.policy.act(obs, actor.env.goal)
+    mean, std = torch_policy(torch.from_numpy(obs)[None])
+    expected = torch.distributions.Normal(mean, std).log_prob(torch.from_numpy(action)[None])
+    assert logp == pytest.approx(expected.sum().item(), abs=1e-3)
+    greedy, _ = actor.policy.act(obs, actor.env.goal, sample=False)
+    np.testing.assert_allclose(greedy, mean[0].detach().numpy(), atol=1e-5)

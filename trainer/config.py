@@ -1,0 +1,317 @@
+"""The one typed training config shared by the CLI, the REST API and the dashboard's launch form.
+
+Torch-free and dm_control-free: the backend imports it to validate a job before it runs.
+Hyperparameters default to the paper's Table IV preset for the chosen task; a value given
+explicitly wins over the preset. Departures from Table IV made so a run fits a 2-core CPU
+are listed in ``CPU_DEPARTURES`` and named in the field docstrings.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, field_validator, model_validator
+
+from trainer.task_specs import TASK_SPECS, TaskSpec, get_spec
+
+METHODS = (
+    "constrained",
+    "constrained-global",
+    "fixed-penalty",
+    "clipped-penalty",
+    "unconstrained",
+    "original",
+)
+"""Every value ``method`` accepts; see trainer/methods.py for what each one means."""
+
+# Table IV of the paper, per task family. Keys are TrainConfig field names.
+_TABLE_IV_CARTPOLE: dict[str, Any] = {
+    "policy_hidden": (100, 100),
+    "critic_hidden": (200, 200),
+    "gamma": 0.99,
+    "policy_lr": 1e-5,
+    "critic_lr": 1e-4,
+    "beta": 1.0,
+    "epsilon": 0.1,
+    "epsilon_mean": 1e-2,
+    "epsilon_cov": 1e-5,
+}
+_TABLE_IV_HUMANOID: dict[str, Any] = {
+    **_TABLE_IV_CARTPOLE,
+    "policy_hidden": (300, 200),
+    "critic_hidden": (400, 300),
+}
+# The paper's locomotion column is Minitaur (an LSTM policy on hardware-like dynamics); the
+# cheetah stand-in takes its MLP sizes, rates and β, without the LSTM.
+_TABLE_IV_MINITAUR: dict[str, Any] = {
+    **_TABLE_IV_CARTPOLE,
+    "policy_hidden": (300, 200),
+    "critic_hidden": (300, 200),
+    "critic_lr": 3e-4,
+    "beta": 1e-3,
+    "epsilon": 1e-2,
+    "epsilon_mean": 1e-4,
+    "epsilon_cov": 1e-6,
+}
+
+CPU_DEPARTURES: dict[str, str] = {
+    "policy_lr": "3e-4 instead of Table IV's 1e-5: with one actor instead of 32 the run sees "
+    "far fewer updates per wall-clock hour, and 1e-5 barely moves the policy in 300k steps",
+    "actors": "1 instead of Table IV's 32/100 actors: the machine has 2 cores",
+    "epsilon_mean": "5e-2 on cartpole (probe notes: larger mean steps learn faster on one actor)",
+}
+"""Preset values that depart from Table IV so runs fit this machine, and why."""
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "cartpole-swingup": {**_TABLE_IV_CARTPOLE, "policy_lr": 3e-4, "epsilon_mean": 5e-2},
+    "humanoid-stand": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
+    "humanoid-walk": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
+    "cheetah-velocity": {**_TABLE_IV_MINITAUR, "policy_lr": 3e-4},
+}
+"""Hyperparameter presets per task: Table IV with the CPU departures above applied."""
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+class TrainConfig(BaseModel):
+    """Everything one training run needs; ``TrainConfig.model_json_schema()`` feeds the UI."""
+
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
+
+    # --- what to train -------------------------------------------------------------------
+    task: str = "cartpole-swingup"
+    """task name, one of trainer.task_specs.TASK_SPECS"""
+    method: str = "constrained"
+    """constrained | constrained-global | fixed-penalty | clipped-penalty | unconstrained | original"""
+    bound: float | None = None
+    """per-step reward lower bound r̄ (default: the task's); for velocity tasks the target speed"""
+    alpha: float | None = None
+    """penalty weight α of fixed-penalty and clipped-penalty (r − α·c)"""
+    target: float | None = None
+    """velocity tasks: fixed target velocity (m/s)"""
+    target_range: tuple[float, float] | None = None
+    """velocity tasks: train a conditional policy on z ~ U[lo, hi] per episode (Sec. III-D)"""
+    steps: int = 200_000
+    """environment steps to train for (over all actors)"""
+    seed: int = 0
+    """seed for torch, numpy and the environments"""
+
+    # --- schedule ------------------------------------------------------------------------
+    eval_every: int = 10_000
+    """env steps between evaluations (also one at the end)"""
+    eval_episodes: int = 5
+    """episodes per evaluation for each protocol (sampled actions, policy mean)"""
+    eval_max_steps: int | None = None
+    """cut evaluation episodes after this many steps (None: the full episode; tests use less)"""
+    eval_grid: int = 5
+    """conditional runs: number of targets evaluated across target_range"""
+    checkpoint_every: int = 20_000
+    """env steps between checkpoints (also on SIGTERM/SIGINT and at the end)"""
+    log_every: int = 1_000
+    """env steps between train/learner metric points and progress lines"""
+    actors: int = 1
+    """1: act in-process; N > 1: N actor processes feeding the learner"""
+    device: str = "auto"
+    """auto | cpu | cuda"""
+    record_rollouts: bool = False
+    """record evaluation rollouts for the viewers (handled by the rollout recorder)"""
+
+    # --- networks (Table IV) -------------------------------------------------------------
+    policy_hidden: tuple[int, ...] = (100, 100)
+    """hidden units of the policy MLP"""
+    critic_hidden: tuple[int, ...] = (200, 200)
+    """hidden units of the critic torso (first layer shared by Q_r, Q_c and λ')"""
+    init_std: float = 0.5
+    """initial policy standard deviation (in units of half the action range)"""
+    max_std: float = 1.0
+    """cap on the policy standard deviation (probe notes: σ grows without one)"""
+
+    # --- optimisation (Table IV) ---------------------------------------------------------
+    gamma: float = 0.99
+    """discount γ"""
+    policy_lr: float = 1e-5
+    """Adam learning rate of the policy"""
+    critic_lr: float = 1e-4
+    """Adam learning rate of the critic (Q heads and λ')"""
+    dual_lr: float = 1e-2
+    """learning rate of the MPO duals (temperature: Adam; KL duals: log-space steps)"""
+    beta: float = 1.0
+    """constraint loss scale β (Appendix A-B)"""
+    epsilon: float = 0.1
+    """E-step KL bound ε"""
+    epsilon_mean: float = 1e-2
+    """M-step KL bound on the mean ε_μ"""
+    epsilon_cov: float = 1e-5
+    """M-step KL bound on the covariance ε_Σ"""
+    epsilon_penalty: float = 1e-3
+    """E-step KL bound of the out-of-bounds action penalty (MO-MPO style)"""
+    lambda_epsilon: float = 1e-3
+    """ε of the λ' clamp: (exp(λ'_max) + 1)⁻¹ = ε"""
+    lambda_min: float = -5.0
+    """lower clamp λ'_min of the log multiplier"""
+    grad_clip: float = 40.0
+    """gradient norm clip for critic and policy"""
+
+    # --- data ----------------------------------------------------------------------------
+    batch_size: int = 32
+    """sequences per learner batch"""
+    seq_len: int = 4
+    """Retrace sequence length (targets bootstrap after this many steps)"""
+    num_samples: int = 20
+    """actions sampled per state for the E-step and the Retrace expectation"""
+    retrace_lambda: float = 1.0
+    """trace coefficient: c_k = retrace_lambda · min(1, π/b) (Eq. 7 has 1)"""
+    replay_size: int = 1_000_000
+    """replay capacity in transitions"""
+    learning_starts: int = 1_000
+    """env steps collected before the first learner update"""
+    updates_per_step: float = 1.0
+    """learner updates per env step"""
+    target_update_period: int = 100
+    """learner updates between target-network copies"""
+    weight_sync_every: int = 100
+    """learner updates between weight broadcasts to actor processes"""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data: Any) -> Any:
+        """Fill hyperparameters the caller did not give from the task's preset."""
+        if isinstance(data, dict):
+            preset = PRESETS.get(data.get("task", "cartpole-swingup"), {})
+            given = {k: v for k, v in data.items() if not (v is None and k in preset)}
+            data = {**preset, **given}
+        return data
+
+    @field_validator("task")
+    @classmethod
+    def _known_task(cls, v: str) -> str:
+        if v not in TASK_SPECS:
+            raise ValueError(f"unknown task {v!r}; allowed: {', '.join(sorted(TASK_SPECS))}")
+        return v
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, v: str) -> str:
+        if v not in METHODS:
+            raise ValueError(f"unknown method {v!r}; allowed: {', '.join(METHODS)}")
+        return v
+
+    @field_validator("device")
+    @classmethod
+    def _known_device(cls, v: str) -> str:
+        if v not in DEVICES:
+            raise ValueError(f"unknown device {v!r}; allowed: {', '.join(DEVICES)}")
+        return v
+
+    @field_validator(
+        "steps", "eval_every", "eval_episodes", "checkpoint_every", "log_every", "actors",
+        "batch_size", "seq_len", "num_samples", "replay_size", "target_update_period",
+        "weight_sync_every", "eval_grid",
+    )  # fmt: skip
+    @classmethod
+    def _positive_int(cls, v: int) -> int:
+        if v <= 0:
+            raise ValueError("must be > 0")
+        return v
+
+    @field_validator(
+        "gamma", "policy_lr", "critic_lr", "dual_lr", "epsilon", "epsilon_mean", "epsilon_cov",
+        "epsilon_penalty", "lambda_epsilon", "init_std", "max_std", "grad_clip",
+    )  # fmt: skip
+    @classmethod
+    def _positive_float(cls, v: float) -> float:
+        if v <= 0:
+            raise ValueError("must be > 0")
+        return v
+
+    @field_validator("policy_hidden", "critic_hidden")
+    @classmethod
+    def _hidden(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        if not v or any(h <= 0 for h in v):
+            raise ValueError("needs at least one layer, every size > 0")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TrainConfig:
+        spec = self.spec
+        if not 0 < self.gamma < 1:
+            raise ValueError("gamma: must lie in (0, 1)")
+        if not 0 < self.lambda_epsilon < 0.5:
+            raise ValueError("lambda_epsilon: must lie in (0, 0.5) so that λ'_max > 0")
+        if self.lambda_min >= self.lambda_max:
+            raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
+        if self.init_std > self.max_std:
+            raise ValueError("init_std: must not exceed max_std")
+        if self.method in ("fixed-penalty", "clipped-penalty") and self.alpha is None:
+            raise ValueError(f"alpha: method {self.method} needs a penalty weight (--alpha)")
+        if self.alpha is not None and self.alpha < 0:
+            raise ValueError("alpha: must be >= 0")
+        if spec.velocity_task:
+            self._check_velocity(spec)
+        else:
+            for name in ("target", "target_range"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name}: task {self.task} is not a velocity task")
+            if self.bound is None and self.needs_bound:
+                self.bound = spec.default_bound
+        if self.bound is not None:
+            lo, hi = spec.reward_range
+            if not lo <= self.bound <= hi:
+                raise ValueError(
+                    f"bound: {self.bound} lies outside the task's reward range [{lo}, {hi}]"
+                )
+        if self.needs_bound and self.bound is None and self.target_range is None:
+            raise ValueError(f"bound: method {self.method} needs a bound (--bound)")
+        return self
+
+    def _check_velocity(self, spec: TaskSpec) -> None:
+        if self.target is not None and self.target_range is not None:
+            raise ValueError("target: give either --target V or --target-range LO HI, not both")
+        if self.target is None and self.target_range is None:
+            # for a velocity task the bound is the target speed; default: the task's
+            self.target = self.bound if self.bound is not None else spec.default_bound
+        lo, hi = spec.reward_range
+        if self.target_range is not None:
+            z_lo, z_hi = self.target_range
+            if not lo <= z_lo < z_hi <= hi:
+                raise ValueError(
+                    f"target_range: needs lo < hi inside the reward range [{lo}, {hi}]"
+                )
+            self.bound = None
+        else:
+            if self.bound is not None and self.bound != self.target:
+                raise ValueError("bound: for a velocity task the bound is the target; give one")
+            self.bound = self.target
+
+    # --- derived values ------------------------------------------------------------------
+    @property
+    def spec(self) -> TaskSpec:
+        return get_spec(self.task)
+
+    @property
+    def needs_bound(self) -> bool:
+        return self.method in ("constrained", "constrained-global", "clipped-penalty")
+
+    @property
+    def conditional(self) -> bool:
+        """True when the policy, critic and λ see a per-episode goal z (Sec. III-D)."""
+        return self.target_range is not None
+
+    @property
+    def lambda_max(self) -> float:
+        """λ'_max from (exp(λ'_max) + 1)⁻¹ = ε."""
+        import math
+
+        return math.log(1.0 / self.lambda_epsilon - 1.0)
+
+    def value_bound(self, z: float | None = None) -> float:
+        """V̄_r = r̄ / (1 − γ) for a per-step bound r̄ (Sec. III-A), or z / (1 − γ) (Sec. III-D)."""
+        r_bar = z if z is not None else self.bound
+        if r_bar is None:
+            raise ValueError("value_bound: this config has no bound")
+        return r_bar / (1.0 - self.gamma)
+
+
+def field_docs() -> dict[str, str]:
+    """One-line help per field, from the docstrings under the fields (for the CLI)."""
+    return {name: f.description or "" for name, f in TrainConfig.model_fields.items()}

@@ -1,0 +1,86 @@
+"""Evaluation as in the paper: the executed (sampled) policy and, beside it, the policy mean.
+
+For every protocol: average per-step task reward and penalty (sum of the costs) over the full
+episode and over its last half (Table I); for velocity tasks the per-step velocity overshoot,
+actual − target, with the first 100 ms left out (Table II); for conditional policies all of it
+for each target of a grid over the training range (Table III), plus the mean over the grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from trainer.actor import ActingPolicy
+from trainer.config import TrainConfig
+from trainer.tasks import TaskEnv
+
+PROTOCOLS = {"sampled": True, "mean": False}
+"""Key segment → whether actions are sampled (the paper's protocol) or the policy mean."""
+
+
+def run_episode(
+    env: TaskEnv,
+    policy: ActingPolicy,
+    sample: bool,
+    target: float | None = None,
+    max_steps: int | None = None,
+) -> dict[str, float]:
+    """One episode; per-step averages over the full episode and over its last half."""
+    step = env.reset()
+    if target is not None:
+        env.set_goal(target)
+    rewards, penalties, overshoot = [], [], []
+    skip = math.ceil(0.1 / env.spec.control_timestep - 1e-9)  # first 100 ms left out
+    while not step.last and (max_steps is None or len(rewards) < max_steps):
+        action, _ = policy.act(step.obs, env.goal, sample=sample)
+        step = env.step(policy.to_env(action))
+        rewards.append(step.info.get("task_reward", step.reward))
+        penalties.append(float(step.costs.sum()))
+        if env.spec.velocity_task and len(rewards) > skip:
+            overshoot.append(step.info["velocity"] - step.info["target"])
+    half = len(rewards) // 2
+    out = {
+        "reward_full": float(np.mean(rewards)),
+        "reward_last_half": float(np.mean(rewards[half:])),
+        "penalty_full": float(np.mean(penalties)),
+        "penalty_last_half": float(np.mean(penalties[half:])),
+    }
+    if env.spec.velocity_task:
+        out["overshoot"] = float(np.mean(overshoot)) if overshoot else 0.0
+    return out
+
+
+def _average(results: list[dict[str, float]]) -> dict[str, float]:
+    return {k: float(np.mean([r[k] for r in results])) for k in results[0]}
+
+
+def eval_targets(cfg: TrainConfig) -> list[float | None]:
+    """The targets evaluated: a grid over target_range for conditional runs, else one (None)."""
+    if cfg.target_range is None:
+        return [None]
+    lo, hi = cfg.target_range
+    return [float(z) for z in np.linspace(lo, hi, cfg.eval_grid)]
+
+
+def evaluate(env: TaskEnv, policy: ActingPolicy, cfg: TrainConfig) -> dict[str, float]:
+    """``cfg.eval_episodes`` episodes per protocol (and per target); namespaced ``eval/`` keys."""
+    metrics: dict[str, float] = {}
+    targets = eval_targets(cfg)
+    for proto, sample in PROTOCOLS.items():
+        per_target = []
+        for z in targets:
+            runs = [
+                run_episode(env, policy, sample, z, cfg.eval_max_steps)
+                for _ in range(cfg.eval_episodes)
+            ]
+            avg = _average(runs)
+            per_target.append(avg)
+            if z is not None:
+                metrics.update({f"eval/{proto}/z={z:g}/{k}": v for k, v in avg.items()})
+        metrics.update({f"eval/{proto}/{k}": v for k, v in _average(per_target).items()})
+    # Headline numbers: the paper's protocol (sampled actions), full episode.
+    metrics["eval/reward"] = metrics["eval/sampled/reward_full"]
+    metrics["eval/penalty"] = metrics["eval/sampled/penalty_full"]
+    return metrics

@@ -1,0 +1,245 @@
+"""The learner: one call of ``Learner.step()`` is one pass of Algorithm 1's update (lines 4–12).
+
+It reads top to bottom like the paper: sample sequences, Retrace targets from the target
+networks (Eq. 7), critic and λ' losses (Eq. 8), then MPO's E-step (Eq. 9) and decoupled M-step
+(Eqs. 10–12) on the method's action value (Q_λ' for the constrained methods).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from typing import Any
+
+import torch
+
+from trainer import losses
+from trainer.config import TrainConfig
+from trainer.methods import Method
+from trainer.networks import Critic, GaussianPolicy
+from trainer.replay import SequenceReplay
+
+
+class Learner:
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        method: Method,
+        obs_size: int,
+        goal_size: int,
+        action_size: int,
+        n_costs: int,
+        replay: SequenceReplay,
+        device: torch.device,
+    ) -> None:
+        self.cfg, self.method, self.replay, self.device = cfg, method, replay, device
+        self.lam_min, self.lam_max = losses.lambda_bounds(cfg.lambda_epsilon, cfg.lambda_min)
+        in_size = obs_size + goal_size
+        self.policy = GaussianPolicy(
+            in_size, action_size, cfg.policy_hidden, cfg.init_std, cfg.max_std
+        ).to(device)
+        self.critic = Critic(
+            in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda
+        ).to(device)
+        self.target_policy = copy.deepcopy(self.policy).requires_grad_(False)
+        self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        # Duals in log space. Starting at η ≈ 1, α_μ ≈ 1, α_Σ ≈ 10 (probe notes: Acme's e^10 kept
+        # the policy mean frozen for ~20k updates).
+        self.log_temperature = torch.zeros((), device=device, requires_grad=True)
+        self.log_temperature_penalty = torch.zeros((), device=device, requires_grad=True)
+        self.log_alpha_mean = torch.zeros((), device=device)
+        self.log_alpha_cov = torch.full((), 2.3, device=device)
+        self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.policy_lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, foreach=True)
+        self.dual_opt = torch.optim.Adam(
+            [self.log_temperature, self.log_temperature_penalty], lr=cfg.dual_lr
+        )
+        self.updates = 0
+        self.has_goal = goal_size > 0
+
+    # --- helpers ------------------------------------------------------------------------------
+    def _batch(self) -> dict[str, torch.Tensor]:
+        raw = self.replay.sample(self.cfg.batch_size, self.cfg.seq_len)
+        return {k: torch.as_tensor(v, device=self.device) for k, v in raw.items()}
+
+    def _bound(self, goal: torch.Tensor) -> torch.Tensor | None:
+        """Per-step bound r̄ for every state: the goal z when conditional, else the fixed one."""
+        if self.has_goal:
+            return goal[..., 0]
+        if self.cfg.bound is None:
+            return None
+        return torch.full(goal.shape[:-1], self.cfg.bound, device=self.device)
+
+    # --- Algorithm 1 --------------------------------------------------------------------------
+    def step(self) -> dict[str, float]:
+        """One learner update; returns its metrics (namespaced keys)."""
+        cfg, method = self.cfg, self.method
+        b = self._batch()  # line 4: sample sequences [T, B, ...]
+        x = torch.cat([b["obs"], b["goal"]], -1)  # s_0..s_{T-1} (with z)
+        x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
+        x_ext = torch.cat([x, x_last], 0)  # s_0..s_T: next_obs[t] is obs[t+1] inside a sequence
+        r_bar = self._bound(b["goal"])
+        v_bar = None if r_bar is None else r_bar / (1.0 - cfg.gamma)  # V̄_r = r̄/(1−γ)
+
+        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces.
+        with torch.no_grad():
+            mean_old, std_old = self.target_policy(x_ext)
+            samples = losses.gaussian_sample(mean_old, std_old, cfg.num_samples)  # [N, T+1, B, A]
+            q_samples = self.target_critic.q_sampled(x_ext, samples)  # [N, T+1, B, H]
+            v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
+            q_target = self.target_critic.q(x, b["action"])  # Q'(s_t, a_t)
+            log_pi = torch.distributions.Normal(mean_old[:-1], std_old[:-1]).log_prob(b["action"])
+            log_rho = log_pi.sum(-1) - b["logp"]
+            traces = cfg.retrace_lambda * log_rho.exp().clamp(max=1.0)  # c = min(1, π/b)
+            reward = method.transform_reward(b["reward"], r_bar)
+            rewards = torch.cat([reward.unsqueeze(-1), b["costs"]], -1)  # heads: r, c_1..c_K
+            discounts = (cfg.gamma * b["discount"]).unsqueeze(-1)
+            targets = losses.retrace_targets(  # Eq. 7
+                rewards, discounts.expand_as(rewards), v_ext[1:], q_target, traces.unsqueeze(-1)
+            )
+
+        # Critic update (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
+        feat = self.critic.state_features(x)
+        q = self.critic.q_from_features(feat, b["action"])
+        loss_q = losses.critic_loss(q, targets)
+        metrics: dict[str, float] = {}
+        lam = None
+        loss_critic = loss_q
+        if method.uses_lambda:
+            assert v_bar is not None
+            lam_raw = self.critic.lambda_raw(x, feat)
+            loss_lam, lam = losses.lambda_loss(  # Eq. 8, Q_r = E_π Q_r(s, ·) stopped
+                lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max
+            )
+            loss_critic = loss_q + cfg.beta * loss_lam
+            metrics.update(self._lambda_metrics(lam, v_ext[:-1, ..., 0] - v_bar, loss_lam))
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss_critic.backward()
+        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), cfg.grad_clip)
+        self.critic_opt.step()
+
+        # Policy update (lines 11–12): MPO on the method's action value at s_0..s_{T-1}.
+        q_old = q_samples[:, :-1]
+        q_policy = method.policy_q(q_old[..., 0], q_old[..., 1:].sum(-1), v_bar, lam)
+        a = samples[:, :-1].flatten(1, 2)  # [N, T·B, A]
+        weights, loss_temp = losses.e_step(q_policy.flatten(1), self.log_temperature, cfg.epsilon)
+        weights_pen, loss_temp_pen = losses.e_step(
+            losses.action_penalty(a), self.log_temperature_penalty, cfg.epsilon_penalty
+        )
+        mean, std = (t.flatten(0, 1) for t in self.policy(x))
+        mu_old, sd_old = mean_old[:-1].flatten(0, 1), std_old[:-1].flatten(0, 1)
+        fit = 0.0
+        for w in (weights, weights_pen):  # decoupled fits: mean with σ_old, σ with μ_old
+            fit = fit + losses.weighted_log_likelihood(a, w, mean, sd_old)
+            fit = fit + losses.weighted_log_likelihood(a, w, mu_old, std)
+        kl_mean, kl_cov = (k.mean() for k in losses.decoupled_kl(mu_old, sd_old, mean, std))
+        alpha_mean, alpha_cov = self.log_alpha_mean.exp(), self.log_alpha_cov.exp()
+        loss_policy = -fit + alpha_mean * kl_mean + alpha_cov * kl_cov  # Eq. 11 as a penalty
+        self.policy_opt.zero_grad(set_to_none=True)
+        loss_policy.backward()
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
+        self.policy_opt.step()
+        self.dual_opt.zero_grad(set_to_none=True)
+        (loss_temp + loss_temp_pen).backward()
+        self.dual_opt.step()
+        with torch.no_grad():  # keep the temperatures inside [1e-3, 1e3]
+            self.log_temperature.clamp_(-6.9, 6.9)
+            self.log_temperature_penalty.clamp_(-6.9, 6.9)
+        losses.kl_dual_step(self.log_alpha_mean, kl_mean, cfg.epsilon_mean, cfg.dual_lr)
+        losses.kl_dual_step(self.log_alpha_cov, kl_cov, cfg.epsilon_cov, cfg.dual_lr)
+
+        self.updates += 1
+        if self.updates % cfg.target_update_period == 0:
+            self.update_targets()
+        metrics.update(
+            {
+                "critic/loss": loss_q.item(),
+                "critic/q_r_mean": q[..., 0].mean().item(),
+                "critic/q_c_mean": q[..., 1:].sum(-1).mean().item(),
+                "critic/target_r_mean": targets[..., 0].mean().item(),
+                "critic/retrace_c_mean": traces.mean().item(),
+                "mpo/temperature": self.log_temperature.exp().item(),
+                "mpo/temperature_penalty": self.log_temperature_penalty.exp().item(),
+                "mpo/kl_mean": kl_mean.item(),
+                "mpo/kl_cov": kl_cov.item(),
+                "mpo/alpha_mean": alpha_mean.item(),
+                "mpo/alpha_cov": alpha_cov.item(),
+                "mpo/kl_weights": _kl_from_uniform(weights).item(),
+                "mpo/q_policy_mean": q_policy.mean().item(),
+                "mpo/policy_loss": loss_policy.item(),
+                "mpo/std_mean": std.mean().item(),
+                "mpo/mean_abs": mean.abs().mean().item(),
+                "learner/updates": float(self.updates),
+            }
+        )
+        return metrics
+
+    def _lambda_metrics(
+        self, lam: torch.Tensor, margin: torch.Tensor, loss: torch.Tensor
+    ) -> dict[str, float]:
+        lam_exp = lam.exp()
+        return {
+            "lagrange/log_lambda_mean": lam.mean().item(),
+            "lagrange/lambda_mean": lam_exp.mean().item(),
+            "lagrange/lambda_std": lam_exp.std().item() if lam.numel() > 1 else 0.0,
+            "lagrange/lambda_min": lam_exp.min().item(),
+            "lagrange/lambda_max": lam_exp.max().item(),
+            "lagrange/frac_at_max": (lam >= self.lam_max - 1e-4).float().mean().item(),
+            "lagrange/frac_at_min": (lam <= self.lam_min + 1e-4).float().mean().item(),
+            "lagrange/margin_mean": margin.mean().item(),  # Q_r − V̄_r
+            "lagrange/satisfied_frac": (margin >= 0).float().mean().item(),
+            "lagrange/loss": loss.item(),
+        }
+
+    # --- targets, actors, checkpoints ---------------------------------------------------------
+    def update_targets(self) -> None:
+        """Copy the online weights into the target networks (every K updates, Appendix A-B)."""
+        self.target_policy.load_state_dict(self.policy.state_dict())
+        self.target_critic.load_state_dict(self.critic.state_dict())
+
+    def policy_weights(self) -> dict[str, torch.Tensor]:
+        """Policy weights on the CPU, for actors."""
+        return {k: v.detach().cpu().clone() for k, v in self.policy.state_dict().items()}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "policy": self.policy.state_dict(),
+            "critic": self.critic.state_dict(),
+            "target_policy": self.target_policy.state_dict(),
+            "target_critic": self.target_critic.state_dict(),
+            "policy_opt": self.policy_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "dual_opt": self.dual_opt.state_dict(),
+            "duals": {
+                "log_temperature": self.log_temperature.detach().cpu(),
+                "log_temperature_penalty": self.log_temperature_penalty.detach().cpu(),
+                "log_alpha_mean": self.log_alpha_mean.cpu(),
+                "log_alpha_cov": self.log_alpha_cov.cpu(),
+            },
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name in ("policy", "critic", "target_policy", "target_critic"):
+            getattr(self, name).load_state_dict(state[name])
+        for name in ("policy_opt", "critic_opt", "dual_opt"):
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            for name, value in state["duals"].items():
+                getattr(self, name).copy_(value.to(self.device))
+        self.updates = int(state["updates"])
+
+
+def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:
+    """KL(q ‖ uniform) of the E-step weights, averaged over states (what ε bounds)."""
+    n = weights.shape[0]
+    return (weights * (weights.clamp_min(1e-12) * n).log()).sum(0).mean()
+
+
+def timed_steps(learner: Learner, n: int) -> tuple[dict[str, float], float]:
+    """Run ``n`` updates; the last update's metrics and the updates per second."""
+    start = time.perf_counter()
+    metrics: dict[str, float] = {}
+    for _ in range(n):
+        metrics = learner.step()
+    return metrics, n / max(time.perf_counter() - start, 1e-9)

@@ -1,0 +1,258 @@
+"""The training loop: env steps, learner updates, evaluation, checkpoints, progress lines.
+
+All metrics go through ``storage.tracker.Tracker`` at the env step they belong to. A checkpoint
+(networks, optimisers, duals, step counters) is written every ``checkpoint_every`` steps, at the
+end, and when SIGTERM/SIGINT arrives; ``resume=True`` loads the run's latest checkpoint so the
+step count and the metric steps continue. The replay is not checkpointed (it would dwarf the
+networks): a resumed run refills ``learning_starts`` steps with the restored policy first.
+"""
+
+from __future__ import annotations
+
+import random
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+import torch
+
+from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
+from trainer.config import TrainConfig
+from trainer.evaluate import evaluate
+from trainer.learner import Learner
+from trainer.methods import get_method
+from trainer.replay import SequenceReplay, Transitions
+
+
+def resolve_device(name: str) -> torch.device:
+    """auto → cuda when available, else cpu; cuda without a GPU is a ValueError."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: cuda requested but no CUDA device is available")
+    return torch.device(name)
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+class _Mean:
+    """Running means of metric dicts between two log points."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, float] = {}
+        self.n = 0
+
+    def add(self, m: dict[str, float]) -> None:
+        for k, v in m.items():
+            self.sums[k] = self.sums.get(k, 0.0) + v
+        self.n += 1
+
+    def pop(self) -> dict[str, float]:
+        out = {k: v / self.n for k, v in self.sums.items()} if self.n else {}
+        self.sums, self.n = {}, 0
+        return out
+
+
+class Trainer:
+    """Owns the actor(s), the replay and the learner for one run, logging to ``tracker``."""
+
+    def __init__(self, cfg: TrainConfig, tracker: Any, out: TextIO = sys.stdout) -> None:
+        torch.set_num_threads(1)
+        seed_everything(cfg.seed)
+        self.cfg, self.tracker, self.out = cfg, tracker, out
+        self.device = resolve_device(cfg.device)
+        self.method = get_method(cfg)
+        self.actor = Actor(cfg, seed=cfg.seed) if cfg.actors == 1 else None
+        env = self.actor.env if self.actor else build_env(cfg, cfg.seed)
+        self.eval_env = build_env(cfg, cfg.seed + 10_000, reward_mode="task")
+        self.eval_policy = ActingPolicy(build_policy(cfg, env), env, cfg.seed + 20_000)
+        self.replay = SequenceReplay(
+            cfg.replay_size, env.obs_size, env.goal_size, env.action_size, env.n_costs,
+            streams=cfg.actors, seed=cfg.seed,
+        )  # fmt: skip
+        self.learner = Learner(
+            cfg, self.method, env.obs_size, env.goal_size, env.action_size, env.n_costs,
+            self.replay, self.device,
+        )  # fmt: skip
+        self.env_steps = 0
+        self.learn_from = cfg.learning_starts  # env step at which updates start (or restart)
+        self.update_base = 0  # learner updates done before learn_from
+        self.last_eval: dict[str, float] = {}
+        self._stop = False
+        self._means = _Mean()
+        self._episodes: list[dict[str, float]] = []
+
+    # --- public -------------------------------------------------------------------------------
+    def resume(self) -> bool:
+        """Load the run's latest checkpoint; False when it has none."""
+        arts = self.tracker.list_artifacts(kind="checkpoint")
+        if not arts:
+            return False
+        with tempfile.TemporaryDirectory() as tmp:
+            path = self.tracker.download_artifact(arts[-1]["path"], tmp)
+            state = torch.load(path, map_location=self.device, weights_only=False)
+        self.learner.load_state_dict(state["learner"])
+        self.env_steps = int(state["env_steps"])
+        self.last_eval = state.get("last_eval", {})
+        self.learn_from = self.env_steps + self.cfg.learning_starts
+        self.update_base = self.learner.updates
+        if self.actor:
+            self.actor.policy.load(self.learner.policy_weights())
+        self._print(f"resumed from {arts[-1]['path']} at step {self.env_steps}")
+        return True
+
+    def run(self) -> str:
+        """Train to ``cfg.steps`` env steps; returns the final status ("succeeded"/"cancelled")."""
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        self.tracker.set_status("running")
+        self._t0, self._steps0, self._updates0 = time.time(), self.env_steps, self.learner.updates
+        self._next = {
+            "log": self._after(self.cfg.log_every),
+            "eval": self._after(self.cfg.eval_every),
+            "ckpt": self._after(self.cfg.checkpoint_every),
+        }
+        pool = None
+        try:
+            if self.actor is None:
+                pool = ActorPool(self.cfg, self.learner.policy_weights())
+            while self.env_steps < self.cfg.steps and not self._stop:
+                if pool is None:
+                    self._collect_inprocess()
+                else:
+                    self._collect_pool(pool)
+                self._periodic()
+        finally:
+            if pool is not None:
+                pool.close()
+            for s, h in old.items():
+                signal.signal(s, h)
+        status = "cancelled" if self._stop else "succeeded"
+        if not self._stop:
+            self._evaluate()
+        if self._means.n or self._episodes:  # what the last interval left unlogged
+            self._log_interval()
+        self.checkpoint()
+        self.tracker.set_status(status)
+        self._print(f"{status} at step {self.env_steps}")
+        return status
+
+    def checkpoint(self) -> str:
+        state = {
+            "learner": self.learner.state_dict(),
+            "env_steps": self.env_steps,
+            "last_eval": self.last_eval,
+            "config": self.cfg.model_dump(mode="json"),
+        }
+        name = f"checkpoints/step_{self.env_steps}.pt"
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "checkpoint.pt"
+            torch.save(state, path)
+            meta = {"updates": self.learner.updates}
+            return self.tracker.log_artifact(
+                str(path), kind="checkpoint", step=self.env_steps, metadata=meta, name=name
+            )
+
+    # --- acting and learning ------------------------------------------------------------------
+    def _collect_inprocess(self) -> None:
+        assert self.actor is not None
+        tr, finished = self.actor.collect(1)
+        self._add(0, tr, finished)
+        if self._update() and self.learner.updates % self.cfg.weight_sync_every == 0:
+            self.actor.policy.load(self.learner.policy_weights())
+
+    def _collect_pool(self, pool: ActorPool) -> None:
+        behind = self._owed_updates() > 0
+        pool.drain(self._add, timeout=0.0 if behind else 0.5)
+        synced = self.learner.updates // self.cfg.weight_sync_every
+        for _ in range(50):  # bounded, so the queue keeps draining
+            if not self._update():
+                break
+        if self.learner.updates // self.cfg.weight_sync_every != synced:
+            pool.publish(self.learner.policy_weights())
+
+    def _add(self, stream: int, tr: Transitions, finished: list[dict[str, float]]) -> None:
+        self.replay.add(tr, stream)
+        self.env_steps += len(tr)
+        self._episodes += finished
+
+    def _owed_updates(self) -> int:
+        if self.env_steps < self.learn_from or not self.replay.can_sample(self.cfg.seq_len):
+            return 0
+        due = self.update_base + int(
+            (self.env_steps - self.learn_from + 1) * self.cfg.updates_per_step
+        )
+        return due - self.learner.updates
+
+    def _update(self) -> bool:
+        """Do the updates owed so far (updates_per_step per env step); True if any ran."""
+        owed = self._owed_updates()
+        for _ in range(owed):
+            self._means.add(self.learner.step())
+        return owed > 0
+
+    # --- logging, evaluation, checkpoints -----------------------------------------------------
+    def _after(self, every: int) -> int:
+        return (self.env_steps // every + 1) * every
+
+    def _periodic(self) -> None:
+        for key, every, action in (
+            ("log", self.cfg.log_every, self._log_interval),
+            ("eval", self.cfg.eval_every, self._evaluate),
+            ("ckpt", self.cfg.checkpoint_every, self.checkpoint),
+        ):
+            if self.env_steps >= self._next[key]:
+                action()
+                self._next[key] = self._after(every)
+
+    def _log_interval(self) -> None:
+        dt = max(time.time() - self._t0, 1e-9)
+        sps = (self.env_steps - self._steps0) / dt
+        ups = (self.learner.updates - self._updates0) / dt
+        metrics = self._means.pop()
+        metrics.update({"env/steps_per_s": sps, "learner/updates_per_s": ups})
+        metrics["env/replay_size"] = float(len(self.replay))
+        if self._episodes:
+            for k in self._episodes[0]:
+                metrics[k] = float(np.mean([e[k] for e in self._episodes]))
+            metrics["env/episodes"] = float(len(self._episodes))
+            self._episodes = []
+        self.tracker.log_metrics(metrics, step=self.env_steps)
+        left = self.cfg.steps - self.env_steps
+        eta = _fmt_time(left / sps) if sps > 0 else "?"
+        ev = (
+            f"eval reward {self.last_eval['eval/reward']:.3f} penalty "
+            f"{self.last_eval['eval/penalty']:.3f}"
+            if self.last_eval
+            else "eval -"
+        )
+        pct = 100.0 * self.env_steps / self.cfg.steps
+        self._print(
+            f"step {self.env_steps}/{self.cfg.steps} ({pct:.0f}%) | {sps:.0f} steps/s | "
+            f"{ups:.0f} updates/s | {ev} | ETA {eta}"
+        )
+
+    def _evaluate(self) -> None:
+        self.eval_policy.load(self.learner.policy_weights())
+        metrics = evaluate(self.eval_env, self.eval_policy, self.cfg)
+        self.last_eval = metrics
+        self.tracker.log_metrics(metrics, step=self.env_steps)
+        self.tracker.log_event("eval", metrics, step=self.env_steps)
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        self._stop = True
+
+    def _print(self, line: str) -> None:
+        print(line, file=self.out, flush=True)
+
+
+def _fmt_time(seconds: float) -> str:
+    s = int(seconds)
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"

@@ -1,0 +1,117 @@
+"""The policy and the one critic model of the paper (Sec. III-C, Algorithm 1).
+
+Actions inside the networks are normalised to [-1, 1] per dimension; the actor maps them to the
+environment's bounds. Both networks see the state and, for conditional tasks, the goal z
+concatenated to it (Sec. III-D).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.distributions import Independent, Normal
+
+
+def mlp(sizes: tuple[int, ...], first_norm: bool = True) -> nn.Sequential:
+    """Linear layers with ELU after each; layer norm + tanh after the first (as in Acme)."""
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(sizes, sizes[1:], strict=False)):
+        layers.append(nn.Linear(a, b))
+        layers += [nn.LayerNorm(b), nn.Tanh()] if i == 0 and first_norm else [nn.ELU()]
+    return nn.Sequential(*layers)
+
+
+class GaussianPolicy(nn.Module):
+    """π(a | s[, z]) = N(μ(s), diag σ(s)²) with σ in (min_std, max_std)."""
+
+    def __init__(
+        self,
+        in_size: int,
+        action_size: int,
+        hidden: tuple[int, ...],
+        init_std: float = 0.5,
+        max_std: float = 1.0,
+        min_std: float = 1e-4,
+    ) -> None:
+        super().__init__()
+        self.torso = mlp((in_size, *hidden))
+        self.mean = nn.Linear(hidden[-1], action_size)
+        self.std = nn.Linear(hidden[-1], action_size)
+        self.min_std, self.max_std = min_std, max_std
+        # σ = min + (max − min)·sigmoid(x): bounded, smooth; the bias sets σ = init_std at start.
+        frac = (init_std - min_std) / (max_std - min_std)
+        frac = min(max(frac, 1e-3), 1 - 1e-3)
+        nn.init.zeros_(self.std.weight)
+        nn.init.constant_(self.std.bias, float(torch.logit(torch.tensor(frac))))
+        nn.init.uniform_(self.mean.weight, -1e-3, 1e-3)
+        nn.init.zeros_(self.mean.bias)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.torso(x)
+        std = self.min_std + (self.max_std - self.min_std) * torch.sigmoid(self.std(h))
+        return self.mean(h), std
+
+    def dist(self, x: torch.Tensor) -> Independent:
+        mean, std = self(x)
+        return gaussian(mean, std)
+
+
+def gaussian(mean: torch.Tensor, std: torch.Tensor) -> Independent:
+    """Diagonal Gaussian over the last dimension."""
+    return Independent(Normal(mean, std), 1)
+
+
+class Critic(nn.Module):
+    """One model: shared first layer φ, heads Q_r, one Q_c per cost, and λ'(s[, z]).
+
+    The first layer is split into W_s·x + W_a·a so that, for N actions sampled at the same state,
+    the state part is computed once. λ' branches off the state part only: it never sees the
+    action (Sec. III-C). With ``global_lambda`` the multiplier is one learned scalar instead
+    (constraint in expectation, Sec. III-B).
+    """
+
+    def __init__(
+        self,
+        in_size: int,
+        action_size: int,
+        hidden: tuple[int, ...],
+        n_costs: int,
+        lambda_init: float,
+        global_lambda: bool = False,
+    ) -> None:
+        super().__init__()
+        h0 = hidden[0]
+        self.state_in = nn.Linear(in_size, h0)  # φ, state part
+        self.action_in = nn.Linear(action_size, h0, bias=False)  # φ, action part
+        self.q_norm = nn.LayerNorm(h0)
+        self.q_torso = mlp(hidden, first_norm=False)
+        self.q_heads = nn.Linear(hidden[-1], 1 + n_costs)  # ψ_r, ψ_c1..ψ_cK
+        self.lam_torso = nn.Sequential(nn.LayerNorm(h0), nn.Tanh(), mlp(hidden, first_norm=False))
+        self.lam_head = nn.Linear(hidden[-1], 1)  # ψ_λ
+        # λ' starts at λ'_max everywhere (Sec. III-B).
+        nn.init.zeros_(self.lam_head.weight)
+        nn.init.constant_(self.lam_head.bias, lambda_init)
+        self.global_lambda = nn.Parameter(torch.tensor(lambda_init)) if global_lambda else None
+        self.n_costs = n_costs
+
+    def state_features(self, x: torch.Tensor) -> torch.Tensor:
+        return self.state_in(x)
+
+    def q_from_features(self, feat: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Q values [..., 1 + n_costs] (reward first) for features broadcastable against actions."""
+        h = torch.tanh(self.q_norm(feat + self.action_in(action)))
+        return self.q_heads(self.q_torso(h))
+
+    def q(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.q_from_features(self.state_features(x), action)
+
+    def q_sampled(self, x: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Q for N actions per state: x [..., D], actions [N, ..., A] -> [N, ..., 1 + n_costs]."""
+        return self.q_from_features(self.state_features(x).unsqueeze(0), actions)
+
+    def lambda_raw(self, x: torch.Tensor, feat: torch.Tensor | None = None) -> torch.Tensor:
+        """Unclamped λ'(s[, z]), shape [...]; the caller projects it into [λ'_min, λ'_max]."""
+        if self.global_lambda is not None:
+            return self.global_lambda.expand(x.shape[:-1])
+        feat = self.state_features(x) if feat is None else feat
+        return self.lam_head(self.lam_torso(feat)).squeeze(-1)
