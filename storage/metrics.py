@@ -42,7 +42,9 @@ def write_batch(
         if not isinstance(batch_id, str) or not 0 < len(batch_id) <= 64:
             raise InvalidBatch("batch id must be a string of 1 to 64 characters", "batch_id")
         stmt = _dialect_insert(conn, B).values(run_id=run_id, batch_id=batch_id, points=total)
-        if conn.execute(stmt.on_conflict_do_nothing()).rowcount == 0:
+        # RETURNING, not rowcount: psycopg reports -1 for a skipped ON CONFLICT insert
+        stmt = stmt.on_conflict_do_nothing().returning(B.c.batch_id)
+        if conn.execute(stmt).first() is None:
             return 0
     if not batch:
         return 0

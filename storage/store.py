@@ -16,7 +16,7 @@ from sqlalchemy.exc import IntegrityError
 from storage import entities, metrics, models
 from storage.artifacts import ArtifactFiles
 from storage.db import make_engine, make_sessionmaker, normalize_url
-from storage.errors import InvalidBatch, NotFound
+from storage.errors import Conflict, InvalidBatch, NotFound
 from storage.models import utcnow
 from storage.params import flatten, param_text
 from storage.series import parse_points
@@ -63,15 +63,20 @@ class Store:
     def create_experiment(self, name: str, description: str | None = None) -> entities.Experiment:
         with self._write.begin() as s:
             if s.scalar(select(models.Experiment).where(models.Experiment.name == name)):
-                raise InvalidBatch(f"experiment {name!r} already exists", "name")
+                raise Conflict(f"experiment {name!r} already exists")
             row = models.Experiment(name=name, description=description)
             s.add(row)
             s.flush()
             return entities.Experiment.of(row)
 
     def get_or_create_experiment(self, name: str) -> entities.Experiment:
-        with self._write.begin() as s:
-            return entities.Experiment.of(self._experiment_row(s, name))
+        try:
+            with self._write.begin() as s:
+                return entities.Experiment.of(self._experiment_row(s, name))
+        except IntegrityError:  # created by a concurrent writer (PostgreSQL) in the meantime
+            with self._read() as s:
+                row = s.scalar(select(models.Experiment).where(models.Experiment.name == name))
+                return entities.Experiment.of(row)
 
     def _experiment_row(self, s, name: str) -> models.Experiment:
         row = s.scalar(select(models.Experiment).where(models.Experiment.name == name))
@@ -108,13 +113,13 @@ class Store:
     ) -> entities.Run:
         _check_status(status)
         config = dict(config or {})
+        # resolved in its own transaction first: nesting it would wait on our own write lock
+        experiment_id = (
+            self.get_experiment(experiment).id
+            if isinstance(experiment, int)
+            else self.get_or_create_experiment(experiment).id
+        )
         with self._write.begin() as s:
-            if isinstance(experiment, int):
-                if s.get(models.Experiment, experiment) is None:
-                    raise NotFound(f"experiment {experiment} not found")
-                experiment_id = experiment
-            else:
-                experiment_id = self._experiment_row(s, experiment).id
             row = models.Run(
                 experiment_id=experiment_id,
                 name=name,

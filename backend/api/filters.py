@@ -1,0 +1,89 @@
+"""The run filters shared by GET /api/runs and GET /api/runs.csv, parsed once as a dependency."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+from fastapi import Depends, Query, Request
+from fastapi.exceptions import RequestValidationError
+
+from backend.errors import field_error
+from storage import RUN_STATUSES
+from storage.store import ORDERABLE
+
+PARAM_PREFIX = "param."
+
+
+@dataclass(frozen=True)
+class RunFilters:
+    status: list[str] | None
+    tag: str | None
+    task: str | None
+    method: str | None
+    experiment_id: int | None
+    params: dict[str, str]
+    search: str | None
+    limit: int
+    offset: int
+    order_by: str
+
+    def store_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for Store.list_runs."""
+        return {
+            "status": self.status,
+            "tag": self.tag,
+            "task": self.task,
+            "method": self.method,
+            "experiment_id": self.experiment_id,
+            "params": self.params,
+            "search": self.search,
+            "limit": self.limit,
+            "offset": self.offset,
+            "order_by": self.order_by,
+        }
+
+
+def _invalid(name: str, msg: str) -> RequestValidationError:
+    return RequestValidationError(field_error(["query", name], msg))
+
+
+def run_filters(
+    request: Request,
+    status: Annotated[
+        str | None, Query(description="one status, or several separated by commas")
+    ] = None,
+    tag: Annotated[str | None, Query(description="runs carrying this tag")] = None,
+    task: str | None = None,
+    method: str | None = None,
+    experiment_id: int | None = None,
+    q: Annotated[
+        str | None, Query(description="text search in name, task, method, notes and params")
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    order_by: Annotated[
+        str,
+        Query(description="column, '-' in front for descending: " + ", ".join(sorted(ORDERABLE))),
+    ] = "-created_at",
+) -> RunFilters:
+    """Query filters; any `param.<name>=<value>` narrows to runs whose param has that value."""
+    statuses = [s.strip() for s in status.split(",") if s.strip()] if status else None
+    for s in statuses or []:
+        if s not in RUN_STATUSES:
+            raise _invalid("status", f"unknown status {s!r}; one of {', '.join(RUN_STATUSES)}")
+    if order_by.lstrip("+-") not in ORDERABLE:
+        raise _invalid(
+            "order_by", f"cannot order by {order_by!r}; one of {', '.join(sorted(ORDERABLE))}"
+        )
+    params = {
+        k[len(PARAM_PREFIX) :]: v
+        for k, v in request.query_params.items()
+        if k.startswith(PARAM_PREFIX) and len(k) > len(PARAM_PREFIX)
+    }
+    return RunFilters(
+        statuses, tag, task, method, experiment_id, params, q or None, limit, offset, order_by
+    )
+
+
+RunFiltersDep = Annotated[RunFilters, Depends(run_filters)]

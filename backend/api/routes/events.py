@@ -1,0 +1,31 @@
+"""Run events: evaluations, errors, notes and the store's own status/artifact records."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query, status
+
+from backend.deps import StoreDep
+from backend.schemas import EventCreate, EventPublic, EventsPublic
+
+router = APIRouter(prefix="/runs/{run_id}/events", tags=["events"])
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def log_event(run_id: int, body: EventCreate, store: StoreDep) -> EventPublic:
+    """Record a structured event."""
+    event = store.log_event(run_id, body.kind, body.payload, body.step)
+    return EventPublic(**event.to_dict())
+
+
+@router.get("")
+def list_events(
+    run_id: int,
+    store: StoreDep,
+    kind: str | None = None,
+    after_id: Annotated[int | None, Query(ge=0)] = None,
+) -> EventsPublic:
+    """A run's events in order, optionally of one kind or after an event id."""
+    events = store.list_events(run_id, kind=kind, after_id=after_id)
+    return EventsPublic(data=[EventPublic(**e.to_dict()) for e in events])

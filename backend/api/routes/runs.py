@@ -1,0 +1,78 @@
+"""Runs: create, list with filters, read one (with params and metric summary), patch, delete."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response, status
+
+from backend.api.filters import RunFiltersDep
+from backend.deps import StoreDep
+from backend.schemas import (
+    ParamsIn,
+    ParamsPublic,
+    RunCreate,
+    RunDetail,
+    RunPublic,
+    RunsPublic,
+    RunUpdate,
+)
+from storage import Store
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+
+
+def run_detail(store: Store, run_id: int) -> RunDetail:
+    run = store.get_run(run_id)
+    return RunDetail(
+        **run.to_dict(), summary=store.metric_summary(run_id), params=store.get_params(run_id)
+    )
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def create_run(body: RunCreate, store: StoreDep) -> RunPublic:
+    """Create a run (its config is also stored flattened as params)."""
+    run = store.create_run(**body.model_dump())
+    return RunPublic(**run.to_dict())
+
+
+@router.get("")
+def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
+    """Runs matching the filters, each with the latest value of every metric."""
+    runs, count = store.list_runs(**filters.store_kwargs())
+    summaries = store.metric_summary([r.id for r in runs]) if runs else {}
+    data = [RunPublic(**r.to_dict(), summary=summaries.get(r.id, {})) for r in runs]
+    return RunsPublic(data=data, count=count)
+
+
+@router.get("/{run_id}")
+def get_run(run_id: int, store: StoreDep) -> RunDetail:
+    """One run with its params and metric summary."""
+    return run_detail(store, run_id)
+
+
+@router.patch("/{run_id}")
+def update_run(run_id: int, body: RunUpdate, store: StoreDep) -> RunDetail:
+    """Change a run's name, tags, notes or status."""
+    store.update_run(run_id, tags=body.tags, notes=body.notes, name=body.name)
+    if body.status is not None:
+        store.set_status(run_id, body.status)
+    return run_detail(store, run_id)
+
+
+@router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_run(run_id: int, store: StoreDep) -> Response:
+    """Delete a run with its metrics, params, events and artifact files."""
+    store.delete_run(run_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.post("/{run_id}/params")
+def log_params(run_id: int, body: ParamsIn, store: StoreDep) -> ParamsPublic:
+    """Add or overwrite params (nested dicts flattened with '.')."""
+    store.log_params(run_id, body.params)
+    return ParamsPublic(params=store.get_params(run_id))
+
+
+@router.get("/{run_id}/params")
+def get_params(run_id: int, store: StoreDep) -> ParamsPublic:
+    """A run's params as stored (text values)."""
+    return ParamsPublic(params=store.get_params(run_id))

@@ -1,0 +1,49 @@
+"""The FastAPI application: `create_app(settings)` wires the store, the live hub and the routers."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from backend import errors
+from backend.api import api_router
+from backend.api.routes.health import VERSION
+from backend.frontend import mount_frontend
+from backend.jobs.runtime import JobsRuntime
+from backend.live import LiveHub
+from backend.settings import Settings
+from storage import Store
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A new app over the store named by `settings` (the schema must already be migrated)."""
+    settings = settings or Settings()
+    store = Store(settings.database_url, settings.data_dir)
+    hub = LiveHub(store, settings.stream_poll_interval, settings.stream_queue_size)
+    jobs = JobsRuntime(settings, store)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        await hub.start()
+        jobs.start()
+        try:
+            yield
+        finally:
+            await jobs.stop()  # running local jobs checkpoint and are requeued to resume
+            await hub.stop()
+            store.close()
+
+    app = FastAPI(
+        title="anycost",
+        version=VERSION,
+        summary="Value-constrained RL lab: runs, metrics, artifacts and live streams",
+        lifespan=lifespan,
+    )
+    app.state.settings, app.state.store, app.state.hub = settings, store, hub
+    app.state.jobs = jobs
+    errors.install(app)
+    app.include_router(api_router)
+    mount_frontend(app, settings.frontend_dist)
+    return app

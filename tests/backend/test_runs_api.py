@@ -1,0 +1,115 @@
+"""Runs: create, read, filter (status, tag, task, method, params, text), patch, delete."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from fastapi.testclient import TestClient
+
+MakeRun = Callable[..., dict[str, Any]]
+
+
+def ids(client: TestClient, **query: Any) -> list[int]:
+    r = client.get("/api/runs", params=query)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["count"] >= len(body["data"])
+    return sorted(run["id"] for run in body["data"])
+
+
+def test_create_and_get_run(client: TestClient, make_run: MakeRun) -> None:
+    run = make_run(name="swingup", config={"alpha": 0.001, "mpo": {"epsilon": 0.1}}, tags=["a"])
+    assert run["status"] == "queued" and run["name"] == "swingup"
+    got = client.get(f"/api/runs/{run['id']}").json()
+    assert got["config"] == {"alpha": 0.001, "mpo": {"epsilon": 0.1}}
+    assert got["params"] == {"alpha": "0.001", "mpo.epsilon": "0.1"}
+    assert got["summary"] == {}
+    assert client.get("/api/experiments").json()["data"][0]["name"] == "default"
+
+
+def test_unknown_run_is_404(client: TestClient) -> None:
+    for method, path in [("get", "/api/runs/999"), ("delete", "/api/runs/999"),
+                         ("patch", "/api/runs/999"), ("get", "/api/runs/999/params")]:  # fmt: skip
+        r = client.request(method, path, json={} if method == "patch" else None)
+        assert r.status_code == 404, (method, path, r.text)
+        assert "999" in r.json()["detail"]
+
+
+def test_wrong_types_name_the_field(client: TestClient) -> None:
+    r = client.post("/api/runs", json={"seed": "zero", "tags": "not-a-list"})
+    assert r.status_code == 422
+    locs = {tuple(e["loc"]) for e in r.json()["detail"]}
+    assert ("body", "seed") in locs and ("body", "tags") in locs
+    r = client.post("/api/runs", json={"status": "exploded"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "status"]
+
+
+def test_filters(client: TestClient, make_run: MakeRun) -> None:
+    a = make_run(config={"alpha": 0.001}, tags=["sweep"], method="penalty")
+    b = make_run(config={"alpha": 0.0003}, tags=["sweep", "best"], method="penalty")
+    c = make_run(task="humanoid-stand", status="running", notes="long run")
+    assert ids(client, status="running") == [c["id"]]
+    assert ids(client, status="queued,running") == sorted([a["id"], b["id"], c["id"]])
+    assert ids(client, tag="best") == [b["id"]]
+    assert ids(client, tag="sweep") == sorted([a["id"], b["id"]])
+    assert ids(client, task="humanoid-stand") == [c["id"]]
+    assert ids(client, method="penalty") == sorted([a["id"], b["id"]])
+    assert ids(client, **{"param.alpha": "0.001"}) == [a["id"]]
+    assert ids(client, **{"param.alpha": "0.001", "tag": "best"}) == []
+    assert ids(client, q="long") == [c["id"]]
+    page = client.get("/api/runs", params={"limit": 2, "order_by": "id"}).json()
+    assert page["count"] == 3 and [r["id"] for r in page["data"]] == [a["id"], b["id"]]
+
+
+def test_bad_filters_name_the_query_field(client: TestClient) -> None:
+    for query, field in [({"status": "done"}, "status"), ({"order_by": "colour"}, "order_by"),
+                         ({"limit": 0}, "limit"), ({"experiment_id": "x"}, "experiment_id")]:  # fmt: skip
+        r = client.get("/api/runs", params=query)
+        assert r.status_code == 422, query
+        assert r.json()["detail"][0]["loc"] == ["query", field]
+
+
+def test_list_includes_latest_metrics(client: TestClient, make_run: MakeRun) -> None:
+    run = make_run()
+    client.post(
+        f"/api/runs/{run['id']}/metrics",
+        json={"eval/reward": {"step": [1, 5], "value": [0.2, 0.8]}},
+    )
+    listed = client.get("/api/runs").json()["data"][0]
+    assert listed["summary"]["eval/reward"]["latest"] == 0.8
+    assert listed["summary"]["eval/reward"]["step"] == 5
+
+
+def test_patch_tags_notes_and_status(client: TestClient, make_run: MakeRun) -> None:
+    run = make_run()
+    r = client.patch(f"/api/runs/{run['id']}", json={"tags": ["keep"], "notes": "good seed"})
+    assert r.status_code == 200
+    assert r.json()["tags"] == ["keep"] and r.json()["notes"] == "good seed"
+    r = client.patch(f"/api/runs/{run['id']}", json={"status": "running"})
+    assert r.json()["status"] == "running" and r.json()["started_at"]
+    r = client.patch(f"/api/runs/{run['id']}", json={"status": "succeeded"})
+    assert r.json()["ended_at"]
+    assert client.get(f"/api/runs/{run['id']}").json()["tags"] == ["keep"]
+
+
+def test_params_are_merged(client: TestClient, make_run: MakeRun) -> None:
+    run = make_run(config={"alpha": 0.1})
+    r = client.post(f"/api/runs/{run['id']}/params", json={"params": {"critic": {"lr": 3e-4}}})
+    assert r.status_code == 200
+    assert r.json()["params"] == {"alpha": "0.1", "critic.lr": "0.0003"}
+
+
+def test_delete_removes_metrics_and_files(client: TestClient, make_run: MakeRun, settings) -> None:
+    run = make_run()
+    rid = run["id"]
+    client.post(f"/api/runs/{rid}/metrics", json={"a": {"step": [1], "value": [1.0]}})
+    client.post(
+        f"/api/runs/{rid}/artifacts", files={"file": ("x.txt", b"hi")}, data={"kind": "note"}
+    )
+    run_dir = settings.data_dir / "runs" / str(rid)
+    assert run_dir.exists()
+    assert client.delete(f"/api/runs/{rid}").status_code == 204
+    assert client.get(f"/api/runs/{rid}").status_code == 404
+    assert not run_dir.exists()
+    assert ids(client) == []

@@ -1,0 +1,141 @@
+"""Shared fixtures: real databases for the storage (and backend) tests.
+
+Every database test runs twice, against a real SQLite file in a temp dir and against PostgreSQL
+when ANYCOST_TEST_POSTGRES_URL is set (CI sets it). For PostgreSQL the session creates its own
+uniquely named database (so concurrent test sessions on one server never see each other's rows),
+migrates it once, empties its tables before each test, and drops it at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+from sqlalchemy.engine import make_url
+
+from storage import Store
+from storage.migrate import upgrade
+
+PG_ENV = "ANYCOST_TEST_POSTGRES_URL"
+PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@127.0.0.1:5432/test)"
+
+# Every table of the schema but alembic's own; emptied between PostgreSQL tests.
+TABLES = (
+    "jobs",
+    "events",
+    "artifacts",
+    "latest_metrics",
+    "metric_batches",
+    "metrics",
+    "params",
+    "runs",
+    "experiments",
+)
+
+
+def _admin_conninfo(url: str) -> str:
+    """A psycopg conninfo for the server in `url` (its own database), without SQLAlchemy's driver."""
+    u = make_url(url).set(drivername="postgresql")
+    return u.render_as_string(hide_password=False)
+
+
+def _database_url(url: str, name: str) -> str:
+    return make_url(url).set(database=name).render_as_string(hide_password=False)
+
+
+class PostgresDatabases:
+    """Creates uniquely named databases on the test server and drops them all at the end."""
+
+    def __init__(self, server_url: str):
+        self.server_url = server_url
+        self.created: list[str] = []
+
+    def create(self) -> str:
+        import psycopg
+
+        name = f"anycost_test_{uuid.uuid4().hex[:12]}"
+        with psycopg.connect(_admin_conninfo(self.server_url), autocommit=True) as conn:
+            conn.execute(f'CREATE DATABASE "{name}"')
+        self.created.append(name)
+        return _database_url(self.server_url, name)
+
+    def drop_all(self) -> None:
+        import psycopg
+
+        with psycopg.connect(_admin_conninfo(self.server_url), autocommit=True) as conn:
+            for name in self.created:
+                # WITH (FORCE): a pooled connection a test forgot to close must not block the drop
+                conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+        self.created.clear()
+
+
+@pytest.fixture(scope="session")
+def pg_databases() -> Iterator[PostgresDatabases]:
+    server = os.environ.get(PG_ENV)
+    if not server:
+        pytest.skip(PG_SKIP_REASON)
+    dbs = PostgresDatabases(server)
+    yield dbs
+    dbs.drop_all()
+
+
+@pytest.fixture(scope="session")
+def pg_url(pg_databases: PostgresDatabases) -> str:
+    """One migrated PostgreSQL database for the whole session."""
+    url = pg_databases.create()
+    upgrade(url)
+    return url
+
+
+def _truncate(url: str) -> None:
+    import psycopg
+
+    with psycopg.connect(_admin_conninfo(url), autocommit=True) as conn:
+        conn.execute(f"TRUNCATE {', '.join(TABLES)} RESTART IDENTITY CASCADE")
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
+    """A migrated, empty database: a fresh SQLite file, or the session's PostgreSQL database."""
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'anycost.db'}"
+        upgrade(url)
+        return url
+    url = request.getfixturevalue("pg_url")
+    _truncate(url)
+    return url
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def empty_db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
+    """A database with no schema at all (for migration tests)."""
+    if request.param == "sqlite":
+        return f"sqlite:///{tmp_path / 'empty.db'}"
+    return request.getfixturevalue("pg_databases").create()
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path) -> Path:
+    d = tmp_path / "data"
+    d.mkdir()
+    return d
+
+
+@pytest.fixture
+def store(db_url: str, data_dir: Path) -> Iterator[Store]:
+    s = Store(db_url, data_dir)
+    yield s
+    s.close()
+
+
+@pytest.fixture
+def make_run(store: Store) -> Callable[..., int]:
+    """A factory: `make_run(task=..., config=...)` → the id of a new run in `store`."""
+
+    def make(**fields) -> int:
+        return store.create_run(**fields).id
+
+    return make
