@@ -1,0 +1,186 @@
+"""Table I, cartpole swing-up: constrained (per-step reward ≥ 0.9) vs unconstrained vs original.
+
+    uv run python results/table1_cartpole.py [--steps 300000] [--seeds 2] [--parallel 2]
+    uv run python results/table1_cartpole.py --report     # write the table from what has run so far
+
+Runs are resumed from their checkpoints when the script is started again (Ctrl-C stops them with a
+checkpoint). It writes results/table1_cartpole.json and .md with what was measured: the steps each
+run reached are part of the result, and runs that have not finished are labelled as such.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from runs import RunBook, RunSpec
+
+HERE = Path(__file__).resolve().parent
+METHODS = ("constrained", "unconstrained", "original")
+PAPER = {  # Table I of the paper, cartpole rows: (reward, penalty)
+    "constrained": {"full": (0.891, 0.302), "last_half": (0.998, 0.013)},
+    "unconstrained": {"full": (0.885, 1.918), "last_half": (1.000, 1.459)},
+    "original": {"full": (0.895, 0.733), "last_half": (0.998, 0.074)},
+}
+PROTOCOLS = {"sampled": "the paper's protocol: sampled (executed) actions", "mean": "policy mean"}
+
+
+def specs(steps: int, seeds: int, eval_every: int, eval_episodes: int) -> list[RunSpec]:
+    out = []
+    for seed in range(seeds):
+        for method in METHODS:
+            args = [
+                "--task",
+                "cartpole-swingup",
+                "--method",
+                method,
+                "--steps",
+                str(steps),
+                "--seed",
+                str(seed),
+                "--eval-every",
+                str(eval_every),
+                "--eval-episodes",
+                str(eval_episodes),
+                "--checkpoint-every",
+                "10000",
+                "--experiment",
+                "table1-cartpole",
+            ]
+            if method == "constrained":
+                args += ["--bound", "0.9"]
+            out.append(
+                RunSpec(f"{method}/seed{seed}", args, steps, {"method": method, "seed": seed})
+            )
+    return out
+
+
+def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float) -> dict:
+    result: dict = {}
+    per_run = []
+    for proto in PROTOCOLS:
+        table = {}
+        for method in METHODS:
+            evals = [(s, book.final_eval(s)) for s in all_specs if s.meta["method"] == method]
+            evals = [(s, e) for s, e in evals if f"eval/{proto}/reward_full" in e]
+            if not evals:
+                continue
+            cell = {}
+            for window in ("full", "last_half"):
+                cell[window] = {
+                    q: statistics.fmean(e[f"eval/{proto}/{q}_{window}"]["latest"] for _, e in evals)
+                    for q in ("reward", "penalty")
+                }
+            cell["seeds"] = len(evals)
+            cell["eval_steps"] = [e[f"eval/{proto}/reward_full"]["step"] for _, e in evals]
+            table[method] = cell
+        result[proto] = table
+    for s in all_specs:
+        e = book.final_eval(s)
+        per_run.append(
+            {
+                "run": s.key,
+                "run_id": book.run_id(s),
+                "status": book.store.get_run(book.run_id(s)).status,
+                "target_steps": s.steps,
+                "last_eval_step": e.get("eval/sampled/reward_full", {}).get("step"),
+            }
+        )
+    out = {**result.pop("sampled"), "policy_mean": result.pop("mean")}
+    reached = [r["last_eval_step"] for r in per_run if r["last_eval_step"] is not None]
+    out.update(
+        {
+            "seeds": max(
+                (c["seeds"] for c in out.values() if isinstance(c, dict) and "seeds" in c),
+                default=0,
+            ),
+            "steps": min(reached) if reached else 0,
+            "target_steps": all_specs[0].steps,
+            "finished": all(r["status"] == "succeeded" for r in per_run),
+            "runs": per_run,
+            "wall_s": round(wall_s, 1),
+            "command": command,
+            "protocol": "top level: sampled actions (the paper's); policy_mean: the policy mean",
+            "cost": "actuator force |gear·u| in N (gear 10), the L2 norm of the force vector",
+            "paper": {
+                m: {w: {"reward": r, "penalty": p} for w, (r, p) in v.items()}
+                for m, v in PAPER.items()
+            },
+        }
+    )
+    return out
+
+
+def markdown(res: dict) -> str:
+    lines = [
+        "# Table I, cartpole swing-up (measured here)",
+        "",
+        f"Command: `{res['command']}`",
+        "",
+        f"Seeds per method: {res['seeds']}; evaluated at ≥ {res['steps']} env steps of "
+        f"{res['target_steps']} planned; all runs finished: {res['finished']}. "
+        "Cost: actuator force |gear·u| (N). Each cell: average per-step reward / penalty.",
+        "",
+    ]
+    for proto, label in (("sampled", PROTOCOLS["sampled"]), ("policy_mean", PROTOCOLS["mean"])):
+        table = res if proto == "sampled" else res["policy_mean"]
+        lines += [
+            f"## {label}",
+            "",
+            "| window | "
+            + " | ".join(f"{m} (ours)" for m in METHODS)
+            + " | "
+            + " | ".join(f"{m} (paper)" for m in METHODS)
+            + " |",
+            "|---" * (2 * len(METHODS) + 1) + "|",
+        ]
+        for window in ("full", "last_half"):
+            ours = [
+                f"{table[m][window]['reward']:.3f} / {table[m][window]['penalty']:.3f}"
+                if m in table
+                else "–"
+                for m in METHODS
+            ]
+            paper = [f"{PAPER[m][window][0]:.3f} / {PAPER[m][window][1]:.3f}" for m in METHODS]
+            lines.append(f"| {window} | " + " | ".join(ours + paper) + " |")
+        lines.append("")
+    lines += ["## Runs", "", "| run | id | status | last evaluation at step |", "|---|---|---|---|"]
+    lines += [
+        f"| {r['run']} | {r['run_id']} | {r['status']} | {r['last_eval_step']} |"
+        for r in res["runs"]
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=300_000)
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--parallel", type=int, default=2)
+    ap.add_argument("--eval-every", type=int, default=20_000)
+    ap.add_argument("--eval-episodes", type=int, default=5)
+    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/table1"))
+    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+    a = ap.parse_args()
+    if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0:
+        print("error: --steps, --seeds and --parallel must be > 0", file=sys.stderr)
+        sys.exit(2)
+    book = RunBook(a.data_dir, "table1-cartpole")
+    all_specs = specs(a.steps, a.seeds, a.eval_every, a.eval_episodes)
+    command = "uv run python results/table1_cartpole.py " + shlex.join(sys.argv[1:])
+    start = time.time()
+    if not a.report:
+        book.run_all(all_specs, a.parallel)
+    res = report(book, all_specs, command, time.time() - start)
+    (HERE / "table1_cartpole.json").write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / "table1_cartpole.md").write_text(markdown(res))
+    print(markdown(res))
+
+
+if __name__ == "__main__":
+    main()
