@@ -1,0 +1,220 @@
+/**
+ * Compare view: the selected runs' curves overlaid, one chart per chosen metric; grouped by
+ * any params (method, alpha, target …) each group is drawn as its mean with a ± std band across
+ * its runs (seeds), and a table gives each group's latest values as mean ± std.
+ */
+
+import { api } from "../api/client";
+import { subscribe } from "../api/stream";
+import type { Run } from "../api/types";
+import { ChartGroup, forLog, type Columns, type LineSpec } from "../charts/timeseries";
+import { color } from "../charts/theme";
+import { aggregateSeeds, meanStd } from "../lib/aggregate";
+import { CurveSet } from "../lib/curves";
+import { ema } from "../lib/ema";
+import { fmtNum } from "../lib/format";
+import { HEADLINE_KEYS, groupLabel, latest, runLabel, summaryKeys, varyingParams } from "../lib/runs";
+import { setQuery, type RouteContext } from "../router";
+import { chartControls, readChartState } from "../ui/controls";
+import { h, mount, throttle } from "../ui/dom";
+import { getSelection } from "../ui/selection";
+import uPlot from "uplot";
+
+interface Group {
+  label: string;
+  runs: Run[];
+}
+
+/** Runs split into groups by the values of `params` (one group per run when none). */
+export function groupRuns(runs: readonly Run[], params: readonly string[]): Group[] {
+  const m = new Map<string, Run[]>();
+  for (const r of runs) {
+    // Without params every run is its own group, even when two share a name.
+    const k = params.length ? groupLabel(r, params) : `#${r.id}`;
+    if (!m.has(k)) m.set(k, []);
+    m.get(k)!.push(r);
+  }
+  return [...m.entries()].map(([k, rs]) => ({ label: params.length ? k : `#${rs[0].id} ${runLabel(rs[0])}`.replace(/^(#\d+) #\d+/, "$1"), runs: rs }));
+}
+
+export function compareView(root: HTMLElement, { query }: RouteContext): () => void {
+  const ids = (query.get("ids") ?? getSelection().join(",")).split(",").map(Number).filter((n) => Number.isInteger(n) && n > 0);
+  const st = readChartState(query);
+  let groupBy = (query.get("group") ?? "").split(",").filter(Boolean);
+  let keys = (query.get("keys") ?? "").split(",").filter(Boolean);
+  let runs: Run[] = [];
+  const curves = new Map<number, CurveSet>();
+  let charts = new ChartGroup();
+
+  const syncUrl = () => {
+    const q = new URLSearchParams(location.search);
+    q.set("ids", ids.join(","));
+    keys.length ? q.set("keys", keys.join(",")) : q.delete("keys");
+    groupBy.length ? q.set("group", groupBy.join(",")) : q.delete("group");
+    setQuery(q);
+  };
+
+  const header = h("div", { class: "toolbar" });
+  const controls = chartControls(st, () => renderCharts());
+  const summary = h("section", { class: "card" });
+  const chartsEl = h("div", { class: "chart-grid wide" });
+  const error = h("div", { class: "error", hidden: true });
+  mount(root, h("h1", null, "Compare"), error, header, h("div", { class: "toolbar" }, controls), summary, chartsEl);
+
+  if (!ids.length) {
+    mount(root, h("h1", null, "Compare"), h("p", { class: "muted empty" }, "Select runs in the ", h("a", { href: "/runs" }, "Runs"), " table, then press Compare."));
+    return () => undefined;
+  }
+
+  const renderHeader = () => {
+    const options = ["task", "method", "seed", ...varyingParams(runs).filter((p) => !["task", "method", "seed"].includes(p))];
+    const allKeys = summaryKeys(runs);
+    const keyInput = h("input", { list: "compare-keys", name: "add-key", placeholder: "add a metric chart…",
+      onchange: (e: Event) => {
+        const v = (e.target as HTMLInputElement).value.trim();
+        if (v && !keys.includes(v)) keys = [...keys, v];
+        (e.target as HTMLInputElement).value = "";
+        syncUrl();
+        void loadSeries();
+      } });
+    mount(header,
+      h("label", null, "group by ",
+        h("select", { name: "group", multiple: false, onchange: (e: Event) => {
+          const v = (e.target as HTMLSelectElement).value;
+          groupBy = v ? v.split("+") : [];
+          syncUrl();
+          renderAll();
+        } },
+        h("option", { value: "" }, "none (each run)"),
+        options.map((o) => h("option", { value: o, selected: groupBy.join("+") === o }, o)),
+        // The usual seed-band grouping: everything that is not the seed.
+        options.includes("method") && varyingParams(runs).length
+          ? h("option", { value: ["method", ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method")].join("+"), selected: groupBy.length > 1 }, "all but seed")
+          : null)),
+      h("span", { class: "chips" }, keys.map((k) => h("span", { class: "chip" }, k,
+        h("button", { class: "chip-x", title: `remove ${k}`, onclick: () => {
+          keys = keys.filter((x) => x !== k);
+          syncUrl();
+          renderAll();
+        } }, "×")))),
+      keyInput,
+      h("datalist", { id: "compare-keys" }, allKeys.map((k) => h("option", { value: k }))),
+      h("span", { class: "muted small" }, `${runs.length} runs: `, runs.map((r, i) => [i ? ", " : "", h("a", { href: `/runs/${r.id}` }, `#${r.id}`)])));
+  };
+
+  const renderSummary = () => {
+    const groups = groupRuns(runs, groupBy);
+    mount(summary, h("h2", null, groupBy.length ? `Groups by ${groupBy.join(", ")}` : "Runs"),
+      h("table", { class: "data compare-table" },
+        h("thead", null, h("tr", null, h("th", null, "group"), h("th", { class: "num" }, "runs"), keys.map((k) => h("th", { class: "num", title: "latest value: mean ± std across the group" }, k)))),
+        h("tbody", null, groups.map((g, gi) => h("tr", { dataset: { group: g.label } },
+          h("td", null, h("span", { class: "swatch", style: { background: color(gi) } }), g.label),
+          h("td", { class: "num" }, String(g.runs.length)),
+          keys.map((k) => {
+            const s = meanStd(g.runs.map((r) => latest(r, k)));
+            return h("td", { class: "num mono", dataset: { key: k, mean: String(s.mean), std: String(s.std), n: String(s.n) } },
+              s.n ? (g.runs.length > 1 ? `${fmtNum(s.mean)} ± ${fmtNum(s.std)}` : fmtNum(s.mean)) : "–");
+          }))))));
+  };
+
+  const chartData = (key: string): { lines: LineSpec[]; data: Columns; bands: { upper: number; lower: number; color: string }[] } => {
+    const groups = groupRuns(runs, groupBy);
+    const tables: uPlot.AlignedData[] = [];
+    const lines: LineSpec[] = [];
+    const bands: { upper: number; lower: number; color: string }[] = [];
+    groups.forEach((g, gi) => {
+      const c = color(gi);
+      const cs = g.runs.map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] }).filter((cv) => cv.x.length);
+      if (!cs.length) return;
+      if (!groupBy.length || cs.length === 1) {
+        const cv = cs[0];
+        tables.push([cv.x, ema(forLog(cv.y, st.logY), st.smooth)]);
+        lines.push({ label: g.label, color: c });
+        return;
+      }
+      const band = aggregateSeeds(cs.map((cv) => ({ x: cv.x, y: forLog(cv.y, st.logY) })));
+      const mean = ema(band.mean, st.smooth);
+      const sd = ema(band.std, st.smooth);
+      const lo = mean.map((m, i) => (m === null || sd[i] === null ? null : m - (sd[i] as number)));
+      const hi = mean.map((m, i) => (m === null || sd[i] === null ? null : m + (sd[i] as number)));
+      const base = lines.length + 1;
+      tables.push([band.x, mean, hi, lo]);
+      lines.push({ label: `${g.label} (n=${cs.length})`, color: c }, { label: "+std", color: c, width: 0, legend: false }, { label: "−std", color: c, width: 0, legend: false });
+      bands.push({ upper: base + 1, lower: base + 2, color: c });
+    });
+    const data = (tables.length ? uPlot.join(tables) : [[]]) as unknown as Columns;
+    return { lines, data, bands };
+  };
+
+  const renderCharts = () => {
+    charts.destroy();
+    charts = new ChartGroup();
+    mount(chartsEl);
+    for (const key of keys) {
+      const { lines, data, bands } = chartData(key);
+      const el = h("div", { class: "chart-el" });
+      const points = runs.reduce((n, r) => n + (curves.get(r.id)?.count(key) ?? 0), 0);
+      chartsEl.append(h("div", { class: "chart-card", dataset: { key, points: String(points), bands: String(bands.length) } }, el));
+      if (!lines.length) {
+        el.append(h("p", { class: "muted" }, `${key}: no points yet`));
+        continue;
+      }
+      charts.add(el, { title: key, xTime: st.x === "wall_time", logY: st.logY, height: 260, lines, bands }, data);
+    }
+  };
+
+  const renderAll = () => {
+    renderHeader();
+    renderSummary();
+    renderCharts();
+  };
+
+  const loadSeries = async () => {
+    if (!keys.length) return renderAll();
+    try {
+      const res = await api.metrics(ids, { keys, max_points: 1000 });
+      for (const [rid, series] of Object.entries(res.runs)) {
+        const cs = new CurveSet();
+        cs.add(series);
+        curves.set(Number(rid), cs);
+      }
+    } catch (e) {
+      error.hidden = false;
+      error.textContent = `Could not load metrics: ${(e as Error).message}`;
+    }
+    renderAll();
+  };
+
+  const load = async () => {
+    const got = await Promise.allSettled(ids.map((i) => api.getRun(i)));
+    runs = got.flatMap((g) => (g.status === "fulfilled" ? [g.value] : []));
+    const missing = ids.filter((_, i) => got[i].status === "rejected");
+    error.hidden = !missing.length;
+    error.textContent = missing.length ? `Runs not found: ${missing.join(", ")}` : "";
+    if (!keys.length) {
+      const present = summaryKeys(runs);
+      keys = [HEADLINE_KEYS.reward, HEADLINE_KEYS.penalty].map((c) => c.find((k) => present.includes(k))).filter((k): k is string => !!k);
+      if (!keys.length) keys = present.slice(0, 2);
+    }
+    if (!groupBy.length && query.get("group") === null && new Set(runs.map((r) => groupLabel(r, ["method"]))).size < runs.length) {
+      // Several seeds of one setting selected: show the seed band by default.
+      groupBy = ["method", ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method")];
+    }
+    syncUrl();
+    await loadSeries();
+  };
+
+  void load();
+  const idSet = new Set(ids);
+  const refresh = throttle(() => void load(), 2000);
+  const close = subscribe("/api/stream", {
+    metrics: (m) => idSet.has(m.run_id) && refresh(),
+    status: (s) => idSet.has(s.run_id) && refresh(),
+    reconnected: refresh,
+  });
+  return () => {
+    close();
+    refresh.cancel();
+    charts.destroy();
+  };
+}

@@ -1,0 +1,264 @@
+/**
+ * Runs view: the table of runs with filters (text, status, task, method, param=value) sent to
+ * the API, client-side sorting, configurable metric columns, selection → Compare, CSV export of
+ * the same filters, and live refresh from the all-runs stream.
+ */
+
+import { api, type RunFilters } from "../api/client";
+import { subscribe } from "../api/stream";
+import { RUN_STATUSES, type Run, type RunStatus } from "../api/types";
+import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
+import {
+  HEADLINE_KEYS, compareValues, durationSeconds, etaSeconds, latest, latestStep, paramOf, paramText,
+  progress, summaryKeys,
+} from "../lib/runs";
+import { setQuery, type RouteContext } from "../router";
+import { getSelection, setSelection } from "../ui/selection";
+import { debounce, h, mount, progressBar, statusBadge, throttle } from "../ui/dom";
+
+interface Col {
+  id: string;
+  label: string;
+  title?: string;
+  value: (r: Run) => unknown;
+  cell?: (r: Run) => Node | string;
+  num?: boolean;
+}
+
+const COLS_KEY = "anycost.runs.columns";
+const DEFAULT_METRIC_COLS = ["h:reward", "h:penalty"];
+
+/** "alpha=0.001, target=0.1" → {alpha: "0.001", target: "0.1"} */
+export function parseParamFilter(text: string): Record<string, string> {
+  const out: Record<string, string> = {};
+  for (const part of text.split(",")) {
+    const i = part.indexOf("=");
+    if (i > 0) out[part.slice(0, i).trim()] = part.slice(i + 1).trim();
+  }
+  return out;
+}
+
+function metricCol(id: string): Col {
+  if (id.startsWith("h:")) {
+    const name = id.slice(2);
+    const keys = HEADLINE_KEYS[name] ?? [];
+    return { id, label: `eval ${name}`, title: keys.join(" | "), value: (r) => latest(r, keys), num: true };
+  }
+  const key = id.slice(2);
+  return { id, label: key, title: key, value: (r) => latest(r, key), num: true };
+}
+
+function baseCols(): Col[] {
+  const param = (name: string, label: string): Col => ({
+    id: `p:${name}`,
+    label,
+    value: (r) => paramOf(r, name),
+    cell: (r) => paramText(paramOf(r, name)),
+  });
+  return [
+    { id: "id", label: "#", value: (r) => r.id, cell: (r) => h("a", { href: `/runs/${r.id}` }, String(r.id)), num: true },
+    { id: "name", label: "name", value: (r) => r.name ?? "", cell: (r) => h("a", { href: `/runs/${r.id}`, title: r.name ?? "" }, r.name ?? `run ${r.id}`) },
+    { id: "status", label: "status", value: (r) => r.status, cell: (r) => statusBadge(r.status) },
+    param("task", "task"),
+    param("method", "method"),
+    param("bound", "bound"),
+    param("alpha", "α"),
+    param("target", "target"),
+    param("seed", "seed"),
+  ];
+}
+
+const tailCols: Col[] = [
+  {
+    id: "progress",
+    label: "progress",
+    value: (r) => progress(r),
+    cell: (r) => {
+      const p = progress(r);
+      const eta = etaSeconds(r);
+      return h("div", { class: "progress-cell" }, progressBar(p), h("span", { class: "muted small" },
+        `${fmtSteps(latestStep(r))}${eta !== undefined ? ` · ETA ${fmtDuration(eta)}` : ""}`));
+    },
+  },
+  { id: "duration", label: "duration", value: (r) => durationSeconds(r), cell: (r) => fmtDuration(durationSeconds(r)), num: true },
+];
+
+export function runsView(root: HTMLElement, { query }: RouteContext): () => void {
+  const filters: RunFilters = {
+    q: query.get("q") ?? "",
+    status: (query.get("status") ?? "") as RunStatus | "",
+    task: query.get("task") ?? "",
+    method: query.get("method") ?? "",
+    params: parseParamFilter(query.get("param") ?? ""),
+  };
+  let sort = query.get("sort") ?? "-id";
+  let metricCols: string[] = (query.get("cols") ?? localStorage.getItem(COLS_KEY) ?? DEFAULT_METRIC_COLS.join(","))
+    .split(",").filter(Boolean);
+  let runs: Run[] = [];
+  let count = 0;
+  const facets = { task: new Set<string>(), method: new Set<string>() };
+  const selected = new Set(getSelection());
+  let ctrl: AbortController | undefined;
+
+  const syncUrl = () => {
+    const q = new URLSearchParams();
+    if (filters.q) q.set("q", filters.q);
+    if (filters.status) q.set("status", filters.status);
+    if (filters.task) q.set("task", filters.task);
+    if (filters.method) q.set("method", filters.method);
+    const p = Object.entries(filters.params ?? {}).map(([k, v]) => `${k}=${v}`).join(",");
+    if (p) q.set("param", p);
+    if (sort !== "-id") q.set("sort", sort);
+    setQuery(q);
+  };
+
+  // -- filter bar ---------------------------------------------------------------------------
+  const select = (name: "status" | "task" | "method", options: string[]) =>
+    h("select", { name, "aria-label": name, onchange: (e: Event) => {
+      (filters as Record<string, unknown>)[name] = (e.target as HTMLSelectElement).value;
+      reload();
+    } }, h("option", { value: "" }, `all ${name === "status" ? "statuses" : name + "s"}`),
+    options.map((o) => h("option", { value: o, selected: (filters as Record<string, unknown>)[name] === o }, o)));
+  const statusSel = select("status", [...RUN_STATUSES]);
+  const taskSel = h("span");
+  const methodSel = h("span");
+  const search = h("input", { type: "search", name: "q", placeholder: "filter: name, task, method, params…", value: filters.q, class: "grow",
+    oninput: debounce((e: Event) => { filters.q = (e.target as HTMLInputElement).value; reload(); }, 250) });
+  const paramIn = h("input", { type: "text", name: "param", placeholder: "param=value, …", title: "exact param values, e.g. alpha=0.001, target=0.1",
+    value: query.get("param") ?? "",
+    onchange: (e: Event) => { filters.params = parseParamFilter((e.target as HTMLInputElement).value); reload(); } });
+  const csv = h("a", { class: "button", href: api.runsCsvUrl(filters), download: "runs.csv" }, "CSV");
+  const compareBtn = h("a", { class: "button primary", href: "/compare" }, "Compare");
+  const colPicker = h("details", { class: "dropdown" });
+  const info = h("span", { class: "muted" });
+  const table = h("table", { class: "runs-table" });
+  const error = h("div", { class: "error", hidden: true });
+
+  mount(root,
+    h("div", { class: "toolbar" }, search, statusSel, taskSel, methodSel, paramIn, colPicker, csv, compareBtn),
+    error,
+    h("div", { class: "table-wrap" }, table),
+    h("div", { class: "muted small footer-line" }, info),
+  );
+
+  const renderFacets = () => {
+    for (const r of runs) {
+      if (r.task) facets.task.add(r.task);
+      if (r.method) facets.method.add(r.method);
+    }
+    mount(taskSel, select("task", [...facets.task].sort()));
+    mount(methodSel, select("method", [...facets.method].sort()));
+  };
+
+  const renderColPicker = () => {
+    const keys = summaryKeys(runs);
+    const box = (id: string, label: string) => h("label", { class: "check" },
+      h("input", { type: "checkbox", checked: metricCols.includes(id), onchange: (e: Event) => {
+        metricCols = (e.target as HTMLInputElement).checked ? [...metricCols, id] : metricCols.filter((c) => c !== id);
+        localStorage.setItem(COLS_KEY, metricCols.join(","));
+        renderTable();
+      } }), label);
+    mount(colPicker, h("summary", { class: "button" }, "Columns"),
+      h("div", { class: "dropdown-body" },
+        h("div", { class: "muted small" }, "headline (first key present)"),
+        Object.keys(HEADLINE_KEYS).map((n) => box(`h:${n}`, `eval ${n}`)),
+        h("div", { class: "muted small" }, "metric keys (latest value)"),
+        keys.map((k) => box(`m:${k}`, k))));
+  };
+
+  const updateCompare = () => {
+    const ids = [...selected];
+    setSelection(ids);
+    compareBtn.setAttribute("href", `/compare?ids=${ids.join(",")}`);
+    compareBtn.classList.toggle("disabled", ids.length === 0);
+    compareBtn.textContent = ids.length ? `Compare (${ids.length})` : "Compare";
+  };
+
+  const renderTable = () => {
+    const cols = [...baseCols(), ...metricCols.map(metricCol), ...tailCols];
+    const desc = sort.startsWith("-");
+    const sortCol = cols.find((c) => c.id === sort.replace(/^-/, "")) ?? cols[0];
+    const rows = [...runs].sort((a, b) => {
+      const c = compareValues(sortCol.value(a), sortCol.value(b));
+      const missing = (v: unknown) => v === undefined || v === null || v === "";
+      // Missing values sort last in both directions.
+      if (missing(sortCol.value(a)) || missing(sortCol.value(b))) return c;
+      return desc ? -c : c;
+    });
+    const allBox = h("input", { type: "checkbox", "aria-label": "select all", checked: rows.length > 0 && rows.every((r) => selected.has(r.id)),
+      onchange: (e: Event) => {
+        for (const r of rows) (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
+        updateCompare();
+        renderTable();
+      } });
+    const head = h("tr", null, h("th", null, allBox), cols.map((c) => h("th", {
+      class: `sortable${c.num ? " num" : ""}${sortCol.id === c.id ? (desc ? " desc" : " asc") : ""}`,
+      title: c.title ?? `sort by ${c.label}`,
+      dataset: { col: c.id },
+      onclick: () => {
+        sort = sort === c.id ? `-${c.id}` : c.id;
+        syncUrl();
+        renderTable();
+      },
+    }, c.label)));
+    const body = rows.map((r) => h("tr", { dataset: { runId: String(r.id) }, class: selected.has(r.id) ? "selected" : "" },
+      h("td", null, h("input", { type: "checkbox", "aria-label": `select run ${r.id}`, checked: selected.has(r.id), onchange: (e: Event) => {
+        (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
+        updateCompare();
+        (e.target as HTMLElement).closest("tr")?.classList.toggle("selected");
+      } })),
+      cols.map((c) => h("td", { class: c.num ? "num" : "", dataset: { col: c.id } },
+        c.cell ? c.cell(r) : c.num ? fmtNum(c.value(r) as number | undefined) : paramText(c.value(r))))));
+    mount(table, h("thead", null, head), h("tbody", null, body.length ? body : h("tr", null,
+      h("td", { colspan: cols.length + 1, class: "muted empty" }, count === 0 && !hasFilters() ? "No runs yet. Start one with `anycost train …`." : "No runs match these filters."))));
+    info.textContent = `${runs.length} of ${count} runs`;
+  };
+
+  const hasFilters = () => Boolean(filters.q || filters.status || filters.task || filters.method || Object.keys(filters.params ?? {}).length);
+
+  const load = async () => {
+    ctrl?.abort();
+    ctrl = new AbortController();
+    try {
+      const page = await api.listRuns(filters, 1000, ctrl.signal);
+      runs = page.data;
+      count = page.count;
+      error.hidden = true;
+    } catch (e) {
+      if ((e as Error).name === "AbortError") return;
+      error.hidden = false;
+      error.textContent = `Could not load runs: ${(e as Error).message}`;
+    }
+    csv.setAttribute("href", api.runsCsvUrl(filters));
+    renderFacets();
+    renderColPicker();
+    renderTable();
+  };
+  const reload = () => {
+    syncUrl();
+    void load();
+  };
+
+  if (hasFilters()) {
+    // Offer every task and method in the selects even when the first page is filtered.
+    api.listRuns({}, 1000).then((p) => {
+      for (const r of p.data) {
+        if (r.task) facets.task.add(r.task);
+        if (r.method) facets.method.add(r.method);
+      }
+      renderFacets();
+    }).catch(() => undefined);
+  }
+  updateCompare();
+  void load();
+  const refresh = throttle(() => void load(), 1500);
+  const close = subscribe("/api/stream", { metrics: refresh, status: refresh, artifact: refresh, reconnected: refresh });
+  // Durations of running runs tick even without new data.
+  const tick = setInterval(() => runs.some((r) => r.status === "running") && renderTable(), 5000);
+  return () => {
+    close();
+    refresh.cancel();
+    clearInterval(tick);
+    ctrl?.abort();
+  };
+}

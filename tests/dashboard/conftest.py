@@ -1,0 +1,146 @@
+"""Fixtures for the dashboard's browser tests: a real `anycost serve` over a tmp data dir with
+the built dashboard, seeded through the API, and headless Debian Chromium driven by Playwright.
+
+A page that logs a console error fails its test; a failed test leaves a screenshot of the page
+in test-artifacts/ (git-ignored).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+
+# tests/ has no __init__.py: pytest puts this folder on sys.path (rootdir-relative imports).
+from dashboard_seed import SeededRun, seed_all
+
+REPO = Path(__file__).resolve().parents[2]
+DIST = REPO / "frontend" / "dist"
+ARTIFACTS = REPO / "test-artifacts"
+CHROMIUM = os.environ.get("ANYCOST_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--disable-sync",
+]
+
+
+@dataclass
+class Dashboard:
+    url: str
+    api: httpx.Client
+    runs: list[SeededRun]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ensure_built() -> None:
+    """The tests drive the built dashboard; build it when it is missing and npm is at hand."""
+    if (DIST / "index.html").is_file():
+        return
+    npm = shutil.which("npm")
+    if npm is None:
+        pytest.skip("frontend/dist is not built and npm is missing (make frontend)")
+    front = REPO / "frontend"
+    if not (front / "node_modules").is_dir():
+        subprocess.run([npm, "ci", "--no-audit", "--no-fund"], cwd=front, check=True)
+    subprocess.run([npm, "run", "build"], cwd=front, check=True)
+
+
+@pytest.fixture(scope="session")
+def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
+    """One server for the module's tests, seeded once; tests compute expectations from the API."""
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+    _ensure_built()
+    data = tmp_path_factory.mktemp("dashboard") / "data"
+    port = _free_port()
+    log = data.parent / "server.log"
+    cmd = [
+        sys.executable,
+        "-m",
+        "backend.cli",
+        "serve",
+        "--port",
+        str(port),
+        "--data-dir",
+        str(data),
+    ]
+    with open(log, "w") as out:
+        proc = subprocess.Popen(cmd, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            if proc.poll() is not None:
+                raise RuntimeError(f"anycost serve exited: {log.read_text()}")
+            try:
+                if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"anycost serve did not start: {log.read_text()}")
+            time.sleep(0.1)
+        runs = seed_all(url)
+        with httpx.Client(base_url=url, timeout=10) as api:
+            yield Dashboard(url, api, runs)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[object]:
+    from playwright.sync_api import sync_playwright
+
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> object:
+    rep = yield
+    setattr(item, f"rep_{rep.when}", rep)
+    return rep
+
+
+@pytest.fixture
+def page(browser, dashboard: Dashboard, request: pytest.FixtureRequest) -> Iterator[object]:
+    """A 1280×800 page; console errors fail the test; a failure saves a screenshot."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800}, color_scheme="light")
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    rep = getattr(request.node, "rep_call", None)
+    if rep is not None and rep.failed:
+        ARTIFACTS.mkdir(exist_ok=True)
+        pg.screenshot(path=str(ARTIFACTS / f"{request.node.name}.png"), full_page=True)
+    context.close()
+    assert not errors, f"browser console errors: {errors}"

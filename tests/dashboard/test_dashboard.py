@@ -1,0 +1,359 @@
+"""The dashboard in real headless Chromium against a real server: what a user sees in each view
+must equal what the store holds, and a point stored for an open run must show up in its chart."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import Dashboard
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def api_runs(d: Dashboard, **params: Any) -> list[dict[str, Any]]:
+    res = d.api.get("/api/runs", params={"limit": 1000, **params})
+    res.raise_for_status()
+    return res.json()["data"]
+
+
+def latest(run: dict[str, Any], key: str) -> float:
+    return float(run["summary"][key]["latest"])
+
+
+def fmt(v: float) -> str:
+    """The dashboard's number format for values in [1e-3, 100)."""
+    return f"{v:.3f}"
+
+
+def row_count(page) -> int:
+    return page.locator(".runs-table tbody tr[data-run-id]").count()
+
+
+def test_runs_table_filters_sorts_and_exports(page, dashboard: Dashboard) -> None:
+    page.goto(f"{dashboard.url}/runs")
+    total = len(api_runs(dashboard))
+    page.wait_for_function(
+        f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {total}"
+    )
+    # Headline columns show the summary's latest eval reward for each run.
+    first = api_runs(dashboard)[0]
+    cell = page.locator(f'tr[data-run-id="{first["id"]}"] td[data-col="h:reward"]')
+    assert cell.inner_text() == fmt(latest(first, "eval/reward"))
+
+    page.select_option("select[name=method]", "constrained")
+    want = len(api_runs(dashboard, method="constrained"))
+    page.wait_for_function(
+        f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {want}"
+    )
+    assert "method=constrained" in page.url
+
+    page.fill("input[name=q]", "cheetah")
+    want = len(api_runs(dashboard, method="constrained", q="cheetah"))
+    page.wait_for_function(
+        f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {want}"
+    )
+    assert 0 < want < total
+    for method in page.locator('.runs-table tbody td[data-col="p:method"]').all_inner_texts():
+        assert method == "constrained"
+
+    # The CSV link exports exactly the filtered runs.
+    href = page.get_attribute("a[download='runs.csv']", "href")
+    assert "method=constrained" in href and "q=cheetah" in href
+    csv_lines = dashboard.api.get(href).text.strip().splitlines()
+    assert len(csv_lines) == want + 1
+
+    # Param filter and sorting by a metric column.
+    page.fill("input[name=q]", "")
+    page.select_option("select[name=method]", "")
+    page.fill("input[name=param]", "alpha=0.001")
+    page.press("input[name=param]", "Enter")
+    want = len(api_runs(dashboard, **{"param.alpha": "0.001"}))
+    page.wait_for_function(
+        f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {want}"
+    )
+    assert want >= 2
+    page.click('th[data-col="h:penalty"]')
+    shown = [float(t) for t in page.locator('td[data-col="h:penalty"]').all_inner_texts()]
+    assert shown == sorted(shown)
+
+    # Selecting runs leads to Compare with those runs.
+    page.fill("input[name=param]", "")
+    page.press("input[name=param]", "Enter")
+    page.wait_for_function(
+        f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {total}"
+    )
+    ids = [r.id for r in dashboard.runs[:3]]
+    for i in ids:
+        page.check(f'input[aria-label="select run {i}"]')
+    page.click("a.button.primary")
+    page.wait_for_url("**/compare?**")
+    assert (
+        f"ids={'%2C'.join(map(str, ids))}" in page.url
+        or f"ids={','.join(map(str, ids))}" in page.url
+    )
+
+
+def test_run_chart_gains_points_live(page, dashboard: Dashboard) -> None:
+    live = next(r for r in dashboard.runs if r.task == "humanoid-stand")
+    page.goto(f"{dashboard.url}/runs/{live.id}")
+    card = page.locator('.chart-card[data-key="eval/reward"]')
+    card.locator("canvas").wait_for()
+    before = int(card.get_attribute("data-points"))
+    stored = dashboard.api.get(
+        f"/api/runs/{live.id}/metrics", params={"keys": "eval/reward"}
+    ).json()
+    assert before == len(stored["series"]["eval/reward"]["step"])
+    # The bound from the config is drawn on the reward chart; the NaN point does not break charts.
+    assert "bound 0.9" in card.inner_text()
+    page.locator('.chart-card[data-key="train/policy_loss"] canvas').wait_for()
+    # The sections follow the metric prefixes.
+    groups = page.locator("details.section").evaluate_all("els => els.map(e => e.dataset.group)")
+    assert groups[:2] == ["eval", "eval/sampled"] and "lagrange" in groups and "train" in groups
+
+    t0 = time.monotonic()
+    res = dashboard.api.post(
+        f"/api/runs/{live.id}/metrics",
+        json={"eval/reward": {"step": [30_000], "value": [0.97], "wall_time": [time.time()]}},
+    )
+    assert res.json()["written"] == 1
+    page.wait_for_function(
+        f"document.querySelector('.chart-card[data-key=\"eval/reward\"]').dataset.points === '{before + 1}'",
+        timeout=5000,
+    )
+    elapsed = time.monotonic() - t0
+    print(f"live point drawn after {elapsed * 1000:.0f} ms")
+    assert elapsed < 2.0, f"live point took {elapsed:.2f}s to be drawn"
+    assert page.locator('td[data-latest="reward"]').inner_text() == "0.970"
+    # An artifact stored while the page is open is listed with a download link.
+    res = dashboard.api.post(
+        f"/api/runs/{live.id}/artifacts",
+        files={"file": ("step_30000.pt", b"weights")},
+        data={"kind": "checkpoint", "path": "checkpoints/step_30000.pt", "step": "30000"},
+    )
+    assert res.status_code in (200, 201), res.text
+    link = page.locator('a[href$="/files/checkpoints/step_30000.pt"]')
+    link.wait_for(timeout=5000)
+    assert dashboard.api.get(link.get_attribute("href")).content == b"weights"
+    # A key the page has not seen yet gets its own chart.
+    dashboard.api.post(
+        f"/api/runs/{live.id}/metrics", json={"critic/q_reward": {"step": [30_000], "value": [1.5]}}
+    )
+    page.locator('.chart-card[data-key="critic/q_reward"] canvas').wait_for(timeout=5000)
+
+
+def x_range(page, key: str) -> tuple[float, float]:
+    return tuple(
+        page.locator(f'.chart-card[data-key="{key}"] .chart-el').evaluate(
+            "el => [el.uplot.scales.x.min, el.uplot.scales.x.max]"
+        )
+    )
+
+
+def test_run_charts_zoom_together(page, dashboard: Dashboard) -> None:
+    run = dashboard.runs[0]
+    page.goto(f"{dashboard.url}/runs/{run.id}?smooth=0")
+    page.locator('.chart-card[data-key="eval/penalty"] canvas').wait_for()
+    full = x_range(page, "eval/penalty")
+    box = page.locator('.chart-card[data-key="eval/reward"] .u-over').bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + box["width"] * 0.3, y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] * 0.6, y, steps=5)
+    page.mouse.up()
+    zoomed = x_range(page, "eval/penalty")
+    assert full[0] < zoomed[0] < zoomed[1] < full[1]
+    assert x_range(page, "eval/reward") == pytest.approx(zoomed)
+    assert x_range(page, "train/policy_loss") == pytest.approx(zoomed)
+    page.locator('.chart-card[data-key="eval/penalty"] .u-over').dblclick()
+    assert x_range(page, "eval/reward") == pytest.approx(full)
+    # With smoothing 0 the chart's line is the raw data: the stored values, NaN as a gap.
+    ys = page.locator('.chart-card[data-key="train/policy_loss"] .chart-el').evaluate(
+        "el => el.uplot.data[2]"
+    )
+    stored = dashboard.api.get(
+        f"/api/runs/{run.id}/metrics", params={"keys": "train/policy_loss"}
+    ).json()
+    values = stored["series"]["train/policy_loss"]["value"]
+    assert "nan" in values
+    assert ys == [None if v == "nan" else pytest.approx(v) for v in values]
+
+
+def test_compare_seed_band_matches_store(page, dashboard: Dashboard) -> None:
+    ids = [
+        r.id
+        for r in dashboard.runs
+        if r.task == "cartpole-swingup" and r.method in ("constrained", "unconstrained")
+    ]
+    page.goto(f"{dashboard.url}/compare?ids={','.join(map(str, ids))}&group=method")
+    cell = page.locator('tr[data-group="method=constrained"] td[data-key="eval/reward"]')
+    cell.wait_for()
+    runs = [r for r in api_runs(dashboard) if r["id"] in ids and r["method"] == "constrained"]
+    values = [latest(r, "eval/reward") for r in runs]
+    assert int(cell.get_attribute("data-n")) == len(values) == 3
+    assert float(cell.get_attribute("data-mean")) == pytest.approx(
+        statistics.fmean(values), abs=1e-12
+    )
+    assert float(cell.get_attribute("data-std")) == pytest.approx(
+        statistics.pstdev(values), abs=1e-12
+    )
+    assert (
+        cell.inner_text() == f"{fmt(statistics.fmean(values))} ± {fmt(statistics.pstdev(values))}"
+    )
+    chart = page.locator('.chart-card[data-key="eval/reward"]')
+    chart.locator("canvas").wait_for()
+    assert int(chart.get_attribute("data-bands")) == 2  # one ± std band per method
+    assert "n=3" in chart.inner_text()
+
+    # Without grouping every run is its own curve, no band.
+    page.select_option("select[name=group]", "")
+    page.wait_for_function(
+        "document.querySelector('.chart-card[data-key=\"eval/reward\"]').dataset.bands === '0'"
+    )
+    assert page.locator(".compare-table tbody tr").count() == len(ids)
+
+
+def _frontier(points: list[tuple[float, float, int]]) -> set[int]:
+    return {
+        i
+        for x, y, i in points
+        if not any((x2 <= x and y2 >= y) and (x2 < x or y2 > y) for x2, y2, _ in points)
+    }
+
+
+def test_pareto_frontier_hover_click_and_live(page, dashboard: Dashboard) -> None:
+    page.goto(f"{dashboard.url}/pareto?task=cartpole-swingup")
+    page.locator(".pareto-plot canvas").wait_for()
+    runs = [
+        r for r in api_runs(dashboard, task="cartpole-swingup") if "eval/penalty" in r["summary"]
+    ]
+    pts = [(latest(r, "eval/penalty"), latest(r, "eval/reward"), r["id"]) for r in runs]
+    rows = page.locator(".pareto-table tbody tr")
+    assert rows.count() == len(pts)
+    shown_front = {
+        int(i)
+        for i in page.locator(".pareto-table tr.frontier").evaluate_all(
+            "els => els.map(e => e.dataset.runId)"
+        )
+    }
+    assert shown_front == _frontier(pts)
+    for x, y, i in pts:
+        tds = page.locator(f'.pareto-table tr[data-run-id="{i}"] td.num')
+        assert float(tds.nth(0).get_attribute("data-value")) == pytest.approx(x)
+        assert float(tds.nth(1).get_attribute("data-value")) == pytest.approx(y)
+
+    # Hover the best-reward point: the card names the run; click opens it.
+    x, y, rid = max(pts, key=lambda p: p[1])
+    pos = page.locator(".pareto-plot").evaluate(
+        "(el, [x, y]) => { const u = el.uplot, r = u.over.getBoundingClientRect();"
+        " return [r.left + u.valToPos(x, 'x'), r.top + u.valToPos(y, 'y')]; }",
+        [x, y],
+    )
+    page.mouse.move(pos[0], pos[1])
+    tip = page.locator(".tooltip")
+    tip.wait_for(state="visible")
+    assert f"#{rid}" in tip.inner_text()
+
+    # Live: a new evaluated run that dominates everything appears and takes the frontier.
+    from dashboard_seed import create_run
+
+    new = create_run(
+        dashboard.api, "cartpole-swingup", "constrained", 7, bound=0.9, status="running"
+    )
+    page.wait_for_function(
+        f"document.querySelectorAll('.pareto-table tbody tr').length === {len(pts) + 1}",
+        timeout=5000,
+    )
+    dashboard.api.post(
+        f"/api/runs/{new.id}/metrics",
+        json={
+            "eval/penalty": {"step": [30_000], "value": [0.01]},
+            "eval/reward": {"step": [30_000], "value": [0.99]},
+        },
+    )
+    page.wait_for_function(
+        "() => { const f = [...document.querySelectorAll('.pareto-table tr.frontier')];"
+        f" return f.length === 1 && f[0].dataset.runId === '{new.id}'; }}",
+        timeout=5000,
+    )
+    pos = page.locator(".pareto-plot").evaluate(
+        "el => { const u = el.uplot, r = u.over.getBoundingClientRect();"
+        " return [r.left + u.valToPos(0.01, 'x'), r.top + u.valToPos(0.99, 'y')]; }"
+    )
+    page.mouse.click(pos[0], pos[1])
+    page.wait_for_url(f"**/runs/{new.id}")
+    dashboard.api.patch(f"/api/runs/{new.id}", json={"status": "failed"})
+
+
+def test_tables_match_store(page, dashboard: Dashboard) -> None:
+    page.goto(f"{dashboard.url}/tables")
+    page.locator("#table1 tbody tr").first.wait_for()
+    done = api_runs(dashboard, status="succeeded")
+
+    def mean_of(runs: list[dict[str, Any]], key: str) -> float:
+        return statistics.fmean(latest(r, key) for r in runs)
+
+    cart = [r for r in done if r["task"] == "cartpole-swingup"]
+    for window, sub in (("full", "full"), ("last_half", "last half")):
+        row = page.locator(f'#table1 tr[data-row="cartpole-swingup"][data-window="{sub}"]')
+        penalties = {}
+        for method in ("constrained", "unconstrained", "original"):
+            mine = [r for r in cart if r["method"] == method]
+            cell = row.locator(f'td[data-col="{method}"]')
+            r_mean = mean_of(mine, f"eval/sampled/reward_{window}")
+            p_mean = mean_of(mine, f"eval/sampled/penalty_{window}")
+            penalties[method] = p_mean
+            assert float(cell.get_attribute("data-reward")) == pytest.approx(r_mean, abs=1e-12)
+            assert float(cell.get_attribute("data-penalty")) == pytest.approx(p_mean, abs=1e-12)
+            assert cell.locator(".ours").inner_text().startswith(f"{fmt(r_mean)} / {fmt(p_mean)}")
+            assert int(cell.get_attribute("data-n")) == len(mine)
+        best = min(penalties, key=penalties.get)
+        assert row.locator("td.best").get_attribute("data-col") == best
+    # The paper's numbers sit beside the user's.
+    assert (
+        "paper 0.891 / 0.302"
+        in page.locator(
+            '#table1 tr[data-row="cartpole-swingup"][data-window="full"] td[data-col="constrained"]'
+        ).inner_text()
+    )
+
+    # Table II: clipped-penalty α=0.001 at target 0.1, averaged over seeds.
+    clipped = [
+        r for r in done if r["method"] == "clipped-penalty" and r["config"].get("target") == 0.1
+    ]
+    cell = page.locator('#table2 tr[data-row="0.1"] td[data-col="alpha=0.001"]')
+    assert float(cell.get_attribute("data-delta")) == pytest.approx(
+        mean_of(clipped, "eval/sampled/overshoot")
+    )
+    assert float(cell.get_attribute("data-penalty")) == pytest.approx(
+        mean_of(clipped, "eval/sampled/penalty_full")
+    )
+    # Table III: the conditional run's per-target evaluation.
+    cond = [r for r in done if r["config"].get("target_range")]
+    cell = page.locator('#table3 tr[data-row="0.5"] td[data-col="constrained"]')
+    assert float(cell.get_attribute("data-penalty")) == pytest.approx(
+        mean_of(cond, "eval/sampled/z=0.5/penalty_full")
+    )
+
+    # CSV export of Table I.
+    with page.expect_download() as dl:
+        page.click("#table1 button")
+    text = Path(dl.value.path()).read_text()
+    assert text.startswith("row,window,constrained reward mean")
+
+
+def test_dark_mode_follows_the_system(browser, dashboard: Dashboard) -> None:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800}, color_scheme="dark")
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.goto(f"{dashboard.url}/runs/{dashboard.runs[0].id}")
+    pg.locator(".chart-card canvas").first.wait_for()
+    bg = pg.evaluate("getComputedStyle(document.body).backgroundColor")
+    rgb = [int(c) for c in bg[bg.index("(") + 1 : bg.index(")")].split(",")[:3]]
+    assert sum(rgb) < 120, bg
+    ctx.close()
+    assert not errors
