@@ -13,10 +13,23 @@ from backend.api.routes import (
     runs,
     stream,
     sweeps,
+    tasks,
 )
 from backend.deps import require_write_token
 
 api_router = APIRouter(prefix="/api", dependencies=[Depends(require_write_token)])
 # export before runs: "/runs.csv" must not be read as a run id.
-for module in (health, experiments, export, runs, metrics, events, artifacts, stream, jobs, sweeps):
+for module in (
+    health,
+    experiments,
+    export,
+    runs,
+    metrics,
+    events,
+    artifacts,
+    stream,
+    jobs,
+    sweeps,
+    tasks,
+):
     api_router.include_router(module.router)

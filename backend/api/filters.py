@@ -24,6 +24,7 @@ class RunFilters:
     experiment_id: int | None
     params: dict[str, str]
     search: str | None
+    run_ids: list[int] | None
     limit: int
     offset: int
     order_by: str
@@ -38,6 +39,7 @@ class RunFilters:
             "experiment_id": self.experiment_id,
             "params": self.params,
             "search": self.search,
+            "run_ids": self.run_ids,
             "limit": self.limit,
             "offset": self.offset,
             "order_by": self.order_by,
@@ -60,6 +62,9 @@ def run_filters(
     q: Annotated[
         str | None, Query(description="text search in name, task, method, notes and params")
     ] = None,
+    run_ids: Annotated[
+        str | None, Query(description="only these runs: ids separated by commas")
+    ] = None,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
     offset: Annotated[int, Query(ge=0)] = 0,
     order_by: Annotated[
@@ -76,13 +81,17 @@ def run_filters(
         raise _invalid(
             "order_by", f"cannot order by {order_by!r}; one of {', '.join(sorted(ORDERABLE))}"
         )
+    try:
+        ids = [int(i) for i in run_ids.split(",") if i.strip()] if run_ids else None
+    except ValueError:
+        raise _invalid("run_ids", "must be run ids separated by commas, e.g. 1,2,3") from None
     params = {
         k[len(PARAM_PREFIX) :]: v
         for k, v in request.query_params.items()
         if k.startswith(PARAM_PREFIX) and len(k) > len(PARAM_PREFIX)
     }
     return RunFilters(
-        statuses, tag, task, method, experiment_id, params, q or None, limit, offset, order_by
+        statuses, tag, task, method, experiment_id, params, q or None, ids, limit, offset, order_by
     )
 
 

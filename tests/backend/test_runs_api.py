@@ -113,3 +113,10 @@ def test_delete_removes_metrics_and_files(client: TestClient, make_run: MakeRun,
     assert client.get(f"/api/runs/{rid}").status_code == 404
     assert not run_dir.exists()
     assert ids(client) == []
+
+
+def test_filter_by_run_ids(client: TestClient, make_run: MakeRun) -> None:
+    a, _, c = (make_run(name=f"r{i}")["id"] for i in range(3))
+    assert ids(client, run_ids=f"{a},{c}") == sorted([a, c])
+    bad = client.get("/api/runs", params={"run_ids": "1,x"})
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["query", "run_ids"]

@@ -27,7 +27,7 @@ class Stream:
 
     def wait_subscribed(self) -> None:
         for line in self.lines:
-            if line == ": subscribed":
+            if line == "event: ready":
                 return
 
     def next_event(self, kind: str) -> dict:

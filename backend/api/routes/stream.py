@@ -1,8 +1,9 @@
 """Live streams (Server-Sent Events): new points, status changes, artifacts and events as stored.
 
 Events: `metrics` {"run_id", "series": {key: {step, value, wall_time}}}, `status` {"run_id",
-"status"}, `artifact` {"run_id", "artifact"}, `event` (any other run event). A first comment
-`: subscribed` says the subscription is live; a `: ping` comment follows every 15 s of silence.
+"status"}, `artifact` {"run_id", "artifact"}, `event` (any other run event). A first `ready`
+event says the subscription is live (a client that loads history on `ready` misses no point);
+a `: ping` comment follows every 15 s of silence.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def existing_run(run_id: int, store: StoreDep) -> int:
 async def _messages(hub: LiveHub, run_id: int | None) -> AsyncIterator[ServerSentEvent]:
     sub = await hub.subscribe(run_id)
     try:
-        yield ServerSentEvent(comment="subscribed", retry=RETRY_MS)
+        yield ServerSentEvent(event="ready", raw_data="{}", retry=RETRY_MS)
         while (msg := await sub.queue.get()) is not None:
             yield ServerSentEvent(raw_data=msg.data, event=msg.event)
     finally:

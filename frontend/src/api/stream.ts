@@ -50,13 +50,15 @@ export function subscribe(url: string, h: StreamHandlers): () => void {
   es.addEventListener("status", parse(h.status));
   es.addEventListener("artifact", parse(h.artifact));
   es.addEventListener("event", parse(h.event));
-  es.onopen = () => {
+  // `ready` comes once the server has registered the subscription (onopen fires when headers
+  // arrive, which can be a moment earlier): history read over REST after it misses no point.
+  es.addEventListener("ready", () => {
     open.set(es, true);
     notify();
     if (wasOpen) h.reconnected?.();
     else h.opened?.();
     wasOpen = true;
-  };
+  });
   es.onerror = () => {
     if (!open.has(es)) return;
     open.set(es, false);
