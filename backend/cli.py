@@ -16,6 +16,8 @@ from typing import NoReturn
 
 from pydantic import ValidationError
 
+from backend import jobs_cli
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line on stderr and exit code 2."""
@@ -41,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="train an agent: the arguments go to `python -m trainer` (anycost train --help)",
         add_help=False,
     )
+    jobs_cli.add_commands(sub)  # submit, sweep, worker: backend/jobs_cli.py
     return parser
 
 
@@ -123,6 +126,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Everything after `train` belongs to the trainer's own parser, --help included.
     if argv[:1] == ["train"]:
         train(argv[1:])
+    if argv[:1] and argv[0] in jobs_cli.COMMANDS:
+        return jobs_cli.main(argv)
     args = build_parser().parse_args(argv)
     if args.command == "serve":
         return serve(args)

@@ -169,3 +169,19 @@ class Job(Base):
     started_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
     ended_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
     __table_args__ = (Index("ix_jobs_state_priority", "state", "priority", "id"),)
+
+
+class Sweep(Base):
+    """One sweep: a grid (or a named preset of the paper's tables) expanded into jobs."""
+
+    __tablename__ = "sweeps"
+    id: Mapped[int] = mapped_column(PK, primary_key=True)
+    name: Mapped[str | None] = mapped_column(String(200))
+    experiment_id: Mapped[int | None] = mapped_column(
+        ForeignKey("experiments.id", ondelete="SET NULL")
+    )
+    preset: Mapped[str | None] = mapped_column(String(50))
+    base_config: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    grid: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    dropped: Mapped[int] = mapped_column(default=0)  # combinations inapplicable or repeated
+    created_at: Mapped[datetime] = mapped_column(TIMESTAMP, default=utcnow)

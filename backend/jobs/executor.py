@@ -30,6 +30,8 @@ class Handle:
     """monotonic time the graceful stop was sent (SIGTERM / Ray stop_job)"""
     killed: bool = False
     """True once the forced stop was sent after the grace period"""
+    abandoned: bool = False
+    """Ray: the attempt never left PENDING, so the forced stop gave up waiting for it"""
 
 
 @dataclass(frozen=True)

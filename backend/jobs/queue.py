@@ -22,13 +22,11 @@ from typing import Any
 
 from sqlalchemy import func, select, update
 
-import storage.sweeps_model  # noqa: F401 - registers the sweeps table on Base.metadata
 from storage import Store, models
 from storage.db import make_sessionmaker
 from storage.entities import Entity
 from storage.errors import Conflict, NotFound
-from storage.models import utcnow
-from storage.sweeps_model import Sweep
+from storage.models import Sweep, utcnow
 
 JOB_STATES = ("queued", "running", "cancelling", "succeeded", "failed", "cancelled")
 ENDED_STATES = ("succeeded", "failed", "cancelled")

@@ -9,7 +9,8 @@ submission API (`ray.job_submission.JobSubmissionClient`, the dashboard's HTTP a
   seconds, so /api/jobs/{id}/logs reads the same file for both executors;
 - cancel: `stop_job`, which sends SIGTERM to the entrypoint and SIGKILL after
   RAY_JOB_STOP_WAIT_TIME_S — set per job to the backend's grace period, so the trainer has
-  the same time to checkpoint as with the local executor.
+  the same time to checkpoint as with the local executor. A job Ray still holds PENDING cannot
+  be stopped that way; after the grace period the job is recorded as cancelled anyway.
 
 Ray attempts outlive the backend: on restart the scheduler re-attaches to them by submission id.
 The tracking URI travels as an environment variable of the job, not on its command line, so a
@@ -34,6 +35,10 @@ log = logging.getLogger("anycost.jobs")
 URI_VAR = "ANYCOST_TRACKING_URI"
 _URI_PLACEHOLDER = "\0uri"
 LOG_REFRESH_S = 2.0
+PENDING_STOP = (
+    "cancelled while Ray still held it PENDING (no node had its resources); Ray fails it "
+    "after RAY_JOB_START_TIMEOUT_SECONDS"
+)
 
 
 def entrypoint_resources(config: dict[str, Any]) -> tuple[float, float]:
@@ -108,6 +113,8 @@ class RayExecutor:
     def poll(self, handle: Handle) -> Outcome | None:
         from ray.job_submission import JobStatus
 
+        if handle.abandoned:
+            return Outcome(None, status="cancelled", message=PENDING_STOP)
         try:
             status = self.client.get_job_status(handle.external_id)
         except Exception as e:  # noqa: BLE001 - a cluster hiccup is not the job's end
@@ -149,9 +156,19 @@ class RayExecutor:
             log.warning("job %s: Ray stop_job failed: %s", handle.job_id, e)
 
     def kill(self, handle: Handle) -> None:
-        # Ray itself sends SIGKILL RAY_JOB_STOP_WAIT_TIME_S after stop_job; ask again in case
-        # the first request was lost.
+        """Ray itself SIGKILLs RAY_JOB_STOP_WAIT_TIME_S after stop_job; ask again in case the
+        first request was lost. A job still PENDING (no node has its resources) cannot be
+        stopped through the job API — its supervisor never started — so stop waiting for it."""
+        from ray.job_submission import JobStatus
+
         self.cancel(handle)
+        try:
+            pending = self.client.get_job_status(handle.external_id) == JobStatus.PENDING
+        except Exception:  # noqa: BLE001
+            pending = False
+        if pending:
+            log.warning("job %s: %s", handle.job_id, PENDING_STOP)
+            handle.abandoned = True
 
     def attach(self, job: JobView, log_file: Path) -> Handle | None:
         if not job.external_id or job.run_id is None:

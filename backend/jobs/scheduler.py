@@ -205,8 +205,10 @@ class Scheduler:
                 or last_error_line(handle.log_file)
                 or describe_exit(outcome.exit_code)
             )
-        elif state == "cancelled" and handle.killed:
-            error = f"killed: still running {self.cancel_grace:g} s after SIGTERM"
+        elif state == "cancelled" and (handle.killed or handle.abandoned):
+            error = (
+                outcome.message or f"killed: still running {self.cancel_grace:g} s after SIGTERM"
+            )
         if self.queue.finish(handle.job_id, self.worker_id, state, outcome.exit_code, error):
             log.info("job %s: %s (%s)", handle.job_id, state, describe_exit(outcome.exit_code))
             if run_status != state:
