@@ -27,7 +27,11 @@ class ArtifactFiles:
         if "\x00" in relpath or "\\" in relpath or len(relpath) > MAX_PATH_LENGTH:
             raise UnsafePath(f"artifact path {relpath!r} is not allowed")
         p = PurePosixPath(relpath)
-        if p.is_absolute() or any(part in ("..", "") for part in p.parts) or ":" in p.parts[0]:
+        if (
+            p.is_absolute()
+            or any(part in ("..", "") for part in p.parts)
+            or ":" in relpath.split("/")[0]
+        ):
             raise UnsafePath(f"artifact path {relpath!r} leaves the run's directory")
         parts = [part for part in p.parts if part != "."]
         if not parts:

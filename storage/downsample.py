@@ -29,16 +29,15 @@ def minmax_indices(x: np.ndarray, y: np.ndarray, max_points: int) -> np.ndarray:
     starts = starts[starts < n]
     ends = np.append(starts[1:], n) - 1
 
-    if not np.isfinite(y).all():
-        y = np.where(
-            np.isnan(y), np.inf, y
-        )  # NaN never wins a min; ±inf still may (a real extreme)
+    y_lo = y_hi = y
+    if np.isnan(y).any():  # NaN wins neither a min nor a max; ±inf still may (a real extreme)
+        y_lo, y_hi = np.where(np.isnan(y), np.inf, y), np.where(np.isnan(y), -np.inf, y)
     keep = np.empty(4 * len(starts), dtype=np.int64)
     # A loop over ≤ max_points/4 buckets with numpy's argmin/argmax on each slice is faster than
     # full-length segment tricks (reduceat + repeat) on 10^6 points: no million-element temporaries.
     for i, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
-        part = y[a : b + 1]
-        keep[4 * i : 4 * i + 4] = (a, b, a + int(part.argmin()), a + int(part.argmax()))
+        lo, hi = int(y_lo[a : b + 1].argmin()), int(y_hi[a : b + 1].argmax())
+        keep[4 * i : 4 * i + 4] = (a, b, a + lo, a + hi)
     keep = np.unique(keep)
     if len(keep) > max_points:  # ties and 4 distinct points per bucket can overshoot slightly
         pick = np.linspace(0, len(keep) - 1, max_points).astype(np.int64)

@@ -10,7 +10,7 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, case, func, insert, select
+from sqlalchemy import Connection, case, func, insert, select, text
 from sqlalchemy.dialects import postgresql, sqlite
 
 from storage import models
@@ -37,6 +37,9 @@ def write_batch(
     """
     if conn.execute(select(models.Run.id).where(models.Run.id == run_id)).first() is None:
         raise NotFound(f"run {run_id} not found")
+    if conn.dialect.name == "postgresql":
+        # chunk ids must become visible in id order, or the live cursor skips a slower batch
+        conn.execute(text("SELECT pg_advisory_xact_lock(7270001)"))
     total = sum(len(s) for s in batch.values())
     if batch_id is not None:
         if not isinstance(batch_id, str) or not 0 < len(batch_id) <= 64:

@@ -23,6 +23,7 @@ from sqlalchemy import (
     LargeBinary,
     String,
     Text,
+    TypeDecorator,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -38,7 +39,19 @@ class Base(DeclarativeBase):
 
 # BigInteger primary keys autoincrement on PostgreSQL but not on SQLite; this variant works on both.
 PK = BigInteger().with_variant(Integer, "sqlite")
-TIMESTAMP = DateTime(timezone=True)
+
+
+class UTCDateTime(TypeDecorator):
+    """Timezone-aware UTC datetimes on every database (SQLite hands back naive ones)."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_result_value(self, value, dialect):  # noqa: ANN001
+        return value.replace(tzinfo=UTC) if value is not None and value.tzinfo is None else value
+
+
+TIMESTAMP = UTCDateTime()
 
 
 class Experiment(Base):
@@ -92,7 +105,10 @@ class MetricChunk(Base):
     steps: Mapped[bytes] = mapped_column(LargeBinary)  # int64 little-endian
     values: Mapped[bytes] = mapped_column(LargeBinary)  # float64 little-endian, NaN/±inf exact
     wall_times: Mapped[bytes] = mapped_column(LargeBinary)  # float64 seconds since the epoch
-    __table_args__ = (Index("ix_metrics_run_key_step", "run_id", "key", "step_max"),)
+    __table_args__ = (
+        Index("ix_metrics_run_key_step", "run_id", "key", "step_max"),
+        {"sqlite_autoincrement": True},  # ids never reused: the live stream's cursor
+    )
 
 
 class MetricBatch(Base):
@@ -135,6 +151,7 @@ class Event(Base):
     """Run events: status changes, new artifacts, evaluations, errors, notes."""
 
     __tablename__ = "events"
+    __table_args__ = {"sqlite_autoincrement": True}
     id: Mapped[int] = mapped_column(PK, primary_key=True)
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
     step: Mapped[int | None] = mapped_column(BigInteger)

@@ -19,6 +19,7 @@ from storage.errors import BatchTooLarge, InvalidBatch
 # One request or write_batch call carries at most this many points (HTTP 413 past it).
 MAX_BATCH_POINTS = 100_000
 MAX_KEY_LENGTH = 250
+MAX_STEP = 2**63 - 1  # steps are int64
 
 _TEXT_VALUES = {
     "nan": math.nan,
@@ -49,7 +50,10 @@ def _value(v: Any, field: str) -> float:
     if isinstance(v, bool):
         raise InvalidBatch(f"{field} must be a number, got a boolean", field)
     if isinstance(v, (int, float)):
-        return float(v)
+        try:
+            return float(v)
+        except OverflowError:
+            raise InvalidBatch(f"{field} is out of the float64 range", field) from None
     if isinstance(v, str) and v in _TEXT_VALUES:
         return _TEXT_VALUES[v]
     raise InvalidBatch(
@@ -66,6 +70,8 @@ def _step(v: Any, field: str) -> int:
         raise InvalidBatch(f"{field} must be an integer step, got {v!r}", field)
     if v < 0:
         raise InvalidBatch(f"{field} must be ≥ 0, got {v!r}", field)
+    if v > MAX_STEP:
+        raise InvalidBatch(f"{field} must be at most {MAX_STEP}, got {v!r}", field)
     return int(v)
 
 
@@ -117,10 +123,13 @@ def _fast_columns(steps: list, values: list, walls: list | None, now: float) -> 
         return None
     if walls is not None and not _plain(walls, _NUMBER):
         return None
-    s = np.asarray(steps, dtype=np.int64) if steps else np.zeros(0, np.int64)
+    try:  # a number past int64/float64 range: the slow path names it
+        s = np.asarray(steps, dtype=np.int64) if steps else np.zeros(0, np.int64)
+        x = np.asarray(values, dtype=np.float64)
+    except OverflowError:
+        return None
     if len(s) and s.min() < 0:
         return None
-    x = np.asarray(values, dtype=np.float64)
     w = np.asarray(walls, dtype=np.float64) if walls is not None else np.full(len(s), now)
     return Series(s, x, w)
 

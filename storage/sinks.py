@@ -35,7 +35,12 @@ class StoreSink:
         return self.store.get_run(run_id).to_dict()
 
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
-        return self.store.write_batch(run_id, points, batch_id=batch_id)
+        from sqlalchemy.exc import OperationalError
+
+        try:
+            return self.store.write_batch(run_id, points, batch_id=batch_id)
+        except OperationalError as e:  # unreachable, restarting, locked past busy_timeout
+            raise SinkUnavailable(f"database unavailable: {e}") from e
 
     def log_params(self, run_id: int, params: dict) -> None:
         self.store.log_params(run_id, params)

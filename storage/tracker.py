@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import math
 import os
 import threading
 import time
@@ -173,6 +174,19 @@ class Tracker:
         """Buffer one value per key at `step`; cheap (no I/O on the caller's thread)."""
         self._need_run()
         t = time.time() if wall_time is None else wall_time
+        step = int(step)
+        if not 0 <= step < 2**63:
+            raise ValueError(f"step must be an integer >= 0, got {step}")
+        clean = {}
+        for k, v in metrics.items():
+            if not isinstance(k, str) or not k.strip() or len(k) > 250:
+                raise ValueError(f"metric key must be a non-empty string of <= 250 chars: {k!r}")
+            x = float(v)
+            # JSON (and orjson) write inf and nan as null: send the API's strings instead
+            clean[k] = (
+                x if math.isfinite(x) else ("nan" if x != x else ("inf" if x > 0 else "-inf"))
+            )
+        metrics = clean
         with self._lock:
             if self._closed:
                 raise RuntimeError("tracker is closed")
@@ -181,7 +195,7 @@ class Tracker:
                 if cols is None:
                     cols = self._buffer[k] = ([], [], [])
                 cols[0].append(int(step))
-                cols[1].append(float(v))
+                cols[1].append(v)
                 cols[2].append(t)
             self._buffered += len(metrics)
             if self._buffered >= self.batch_points:
@@ -212,7 +226,7 @@ class Tracker:
         wait = 0.2
         while True:
             with self._lock:
-                if not self._queue:
+                if not self._queue and not self._closed:
                     timeout = max(0.0, self.flush_interval_s - (time.monotonic() - last_cut))
                     self._wake.wait(timeout)
                     if time.monotonic() - last_cut >= self.flush_interval_s or self._closed:
