@@ -17,6 +17,7 @@ from storage import models
 from storage.downsample import minmax_indices
 from storage.errors import InvalidBatch, NotFound
 from storage.series import Series, encode_values, pack, unpack, value_text
+from storage.series_cache import Cached, SeriesCache, extend
 
 M = models.MetricChunk.__table__
 L = models.LatestMetric.__table__
@@ -116,37 +117,81 @@ def _update_latest(conn: Connection, run_id: int, batch: dict[str, Series]) -> N
     conn.execute(stmt, rows)
 
 
-def _load(
-    conn: Connection, run_ids: Sequence[int], keys: Sequence[str] | None, after_step: int | None
-) -> dict[tuple[int, str], Series]:
+def _fetch(conn: Connection, q) -> list[tuple]:  # noqa: ANN001 - a Select
+    # Compiled once, run on the raw DBAPI cursor: SQLAlchemy's per-row blob processing costs more
+    # than the query itself when a series is a few hundred 80 kB chunks. No ORDER BY: SQLite would
+    # then scan the table in id order instead of using the index; rows are sorted by id here.
+    compiled = q.compile(conn, compile_kwargs={"literal_binds": True})
+    return sorted(conn.exec_driver_sql(str(compiled)).fetchall())
+
+
+def _chunk_query(run_ids: Sequence[int], keys: Sequence[str] | None, after_id: int = 0):
     q = select(M.c.id, M.c.run_id, M.c.key, M.c.steps, M.c["values"], M.c.wall_times).where(
         M.c.run_id.in_(list(run_ids))
     )
     if keys:
         q = q.where(M.c.key.in_(list(keys)))
-    if after_step is not None:
-        q = q.where(M.c.step_max > after_step)
-    parts: dict[tuple[int, str], list[tuple[bytes, bytes, bytes]]] = defaultdict(list)
-    # Compiled once, run on the raw DBAPI cursor: SQLAlchemy's per-row blob processing costs more
-    # than the query itself when a series is a few hundred 80 kB chunks.
-    # No ORDER BY: SQLite would then scan the table in id order instead of using the index; the
-    # few hundred chunks are put in write order here.
-    compiled = q.compile(conn, compile_kwargs={"literal_binds": True})
-    for _, run_id, key, s, v, w in sorted(conn.exec_driver_sql(str(compiled)).fetchall()):
-        parts[(run_id, key)].append((s, v, w))
+    if after_id:
+        q = q.where(M.c.id > after_id)
+    return q
+
+
+def _decode(row: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return unpack(row[3], "<i8"), unpack(row[4], "<f8"), unpack(row[5], "<f8")
+
+
+def _load(
+    conn: Connection,
+    run_ids: Sequence[int],
+    keys: Sequence[str] | None,
+    after_step: int | None,
+    cache: SeriesCache | None = None,
+) -> dict[tuple[int, str], Series]:
+    """Full series per (run, key), from the cache plus the chunks stored since, then cut."""
+    wanted = (
+        [(r, k) for r in run_ids for k in keys]
+        if keys
+        else [(r, k) for r in run_ids for k in _keys_of(conn, r)]
+    )
+    cached = {rk: e for rk in wanted if cache and (e := cache.get(rk)) is not None}
+    fresh = [rk for rk in wanted if rk not in cached]
+    new_chunks: dict[tuple[int, str], list] = defaultdict(list)
+    last_ids: dict[tuple[int, str], int] = {rk: e.last_id for rk, e in cached.items()}
+    if fresh:  # never read before: every chunk of these keys
+        fresh_runs = sorted({r for r, _ in fresh})
+        fresh_keys = sorted({k for _, k in fresh})
+        for row in _fetch(conn, _chunk_query(fresh_runs, fresh_keys)):
+            rk = (row[1], row[2])
+            if rk in fresh or (rk in cached and row[0] > last_ids[rk]):
+                new_chunks[rk].append(_decode(row))
+                last_ids[rk] = max(last_ids.get(rk, 0), row[0])
+    if cached:  # cached: only what was written after them
+        after = min(e.last_id for e in cached.values())
+        runs = sorted({r for r, _ in cached})
+        for row in _fetch(conn, _chunk_query(runs, sorted({k for _, k in cached}), after)):
+            rk = (row[1], row[2])
+            if rk in cached and row[0] > last_ids[rk]:
+                new_chunks[rk].append(_decode(row))
+                last_ids[rk] = row[0]
     out = {}
-    for rk, chunks in parts.items():
-        s = np.concatenate([unpack(c[0], "<i8") for c in chunks])
-        v = np.concatenate([unpack(c[1], "<f8") for c in chunks])
-        w = np.concatenate([unpack(c[2], "<f8") for c in chunks])
-        if len(s) > 1 and not (s[1:] >= s[:-1]).all():
-            order = np.argsort(s, kind="stable")
-            s, v, w = s[order], v[order], w[order]
+    for rk in wanted:
+        if rk not in cached and not new_chunks.get(rk):
+            continue  # no such series
+        base = cached[rk].series if rk in cached else None
+        series = extend(base, new_chunks.get(rk, [])) if new_chunks.get(rk) else base
+        if cache is not None and new_chunks.get(rk):
+            cache.put(rk, Cached(last_ids[rk], series))
         if after_step is not None:
-            first = int(np.searchsorted(s, after_step, side="right"))
-            s, v, w = s[first:], v[first:], w[first:]
-        out[rk] = Series(s, v, w)
+            first = int(np.searchsorted(series.steps, after_step, side="right"))
+            series = Series(series.steps[first:], series.values[first:], series.wall_times[first:])
+            if not len(series):
+                continue  # nothing new for this key: as if it had no points
+        out[rk] = series
     return out
+
+
+def _keys_of(conn: Connection, run_id: int) -> list[str]:
+    return list(conn.execute(select(L.c.key).where(L.c.run_id == run_id)).scalars())
 
 
 def series_json(s: Series, x: str, max_points: int | None) -> dict[str, Any]:
@@ -176,6 +221,7 @@ def read_series(
     x: str = "step",
     after_step: int | None = None,
     max_points: int | None = 1000,
+    cache: SeriesCache | None = None,
 ) -> dict[int, dict[str, dict[str, Any]]]:
     """`{run_id: {key: {"step": [...], "value": [...], "wall_time": [...], "count", "downsampled"}}}`."""
     if x not in ("step", "wall_time"):
@@ -184,7 +230,7 @@ def read_series(
         raise InvalidBatch("max_points must be at least 4", "max_points")
     run_ids = list(run_ids)
     out: dict[int, dict[str, dict[str, Any]]] = {r: {} for r in run_ids}
-    for (run_id, key), s in sorted(_load(conn, run_ids, keys, after_step).items()):
+    for (run_id, key), s in sorted(_load(conn, run_ids, keys, after_step, cache).items()):
         out[run_id][key] = series_json(s, x, max_points)
     return out
 

@@ -20,6 +20,7 @@ from storage.errors import Conflict, InvalidBatch, NotFound
 from storage.models import utcnow
 from storage.params import flatten, param_text
 from storage.series import parse_points
+from storage.series_cache import SeriesCache
 
 RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
 ENDED = ("succeeded", "failed", "cancelled")
@@ -48,6 +49,7 @@ class Store:
         self._read = make_sessionmaker(self.engine)
         self._write = make_sessionmaker(self.write_engine)
         self.files = ArtifactFiles(data_dir)
+        self.series_cache = SeriesCache()
         self.data_dir = Path(data_dir)
 
     @property
@@ -254,6 +256,7 @@ class Store:
             ):
                 s.execute(delete(model).where(model.run_id == run_id))
             s.execute(delete(models.Run).where(models.Run.id == run_id))
+        self.series_cache.drop_run(run_id)
         self.files.delete_run(run_id)
 
     def log_params(self, run_id: int, params: Mapping[str, Any]) -> None:
@@ -283,7 +286,9 @@ class Store:
     def read_series(self, run_ids, keys=None, x="step", after_step=None, max_points=1000):
         ids = [run_ids] if isinstance(run_ids, int) else list(run_ids)
         with self.engine.connect() as conn:
-            return metrics.read_series(conn, ids, keys, x, after_step, max_points)
+            return metrics.read_series(
+                conn, ids, keys, x, after_step, max_points, self.series_cache
+            )
 
     def read_full(self, run_id: int, keys=None):
         with self.engine.connect() as conn:
