@@ -19,24 +19,21 @@ def alembic_config(url: str) -> Config:
     return cfg
 
 
-def upgrade(url: str, revision: str = "head") -> None:
-    """Create or upgrade the schema (idempotent; safe to call on every start)."""
-    engine = make_engine(url, for_writes=True)
+def _run(url: str, action, revision: str) -> None:  # noqa: ANN001 - an alembic command
+    engine = make_engine(url, for_writes=True)  # SQLite: hold the write lock for the whole run
     try:
         with engine.begin() as conn:
             cfg = alembic_config(url)
             cfg.attributes["connection"] = conn
-            command.upgrade(cfg, revision)
+            action(cfg, revision)
     finally:
         engine.dispose()
+
+
+def upgrade(url: str, revision: str = "head") -> None:
+    """Create or upgrade the schema (idempotent; safe to call on every start)."""
+    _run(url, command.upgrade, revision)
 
 
 def downgrade(url: str, revision: str = "base") -> None:
-    engine = make_engine(url, for_writes=True)
-    try:
-        with engine.begin() as conn:
-            cfg = alembic_config(url)
-            cfg.attributes["connection"] = conn
-            command.downgrade(cfg, revision)
-    finally:
-        engine.dispose()
+    _run(url, command.downgrade, revision)
