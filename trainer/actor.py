@@ -38,6 +38,13 @@ def build_policy(cfg: TrainConfig, env: TaskEnv) -> GaussianPolicy:
     )
 
 
+_HALF_LOG_2PI = 0.5 * float(np.log(2 * np.pi))
+
+
+def _f64(t: torch.Tensor) -> np.ndarray:
+    return t.detach().numpy().astype(np.float64)
+
+
 class ActingPolicy:
     """A CPU copy of the policy that acts on single observations in normalised action space.
 
@@ -58,27 +65,34 @@ class ActingPolicy:
         self._layers: list[tuple[str, tuple[np.ndarray, ...]]] = []
         for m in self.policy.torso:
             if isinstance(m, torch.nn.Linear):
-                self._layers.append(("linear", (m.weight.numpy().T.copy(), m.bias.numpy().copy())))
+                self._layers.append(("linear", (_f64(m.weight).T.copy(), _f64(m.bias))))
             elif isinstance(m, torch.nn.LayerNorm):
-                self._layers.append(("norm", (m.weight.numpy().copy(), m.bias.numpy().copy())))
+                self._layers.append(("norm", (_f64(m.weight), _f64(m.bias), m.eps)))
             else:
                 self._layers.append(("tanh" if isinstance(m, torch.nn.Tanh) else "elu", ()))
         p = self.policy
-        self._mean = (p.mean.weight.numpy().T.copy(), p.mean.bias.numpy().copy())
-        self._std = (p.std.weight.numpy().T.copy(), p.std.bias.numpy().copy())
+        # Mean and std heads side by side: one matrix product per step for both.
+        self._heads = (
+            np.concatenate([_f64(p.mean.weight), _f64(p.std.weight)]).T.copy(),
+            np.concatenate([_f64(p.mean.bias), _f64(p.std.bias)]),
+        )
+        self._action_size = p.mean.out_features
 
     def _forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         for kind, w in self._layers:
             if kind == "linear":
                 x = x @ w[0] + w[1]
             elif kind == "norm":
-                x = (x - x.mean()) / np.sqrt(x.var() + 1e-5) * w[0] + w[1]
+                # mean and variance as dot products: np.mean/np.var cost ~10 µs a call
+                n = x.shape[-1]
+                d = x - x.sum() / n
+                x = d * (w[0] / np.sqrt(d @ d / n + w[2])) + w[1]
             elif kind == "tanh":
                 x = np.tanh(x)
             else:
                 x = np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
-        mean = x @ self._mean[0] + self._mean[1]
-        s = 1 / (1 + np.exp(-(x @ self._std[0] + self._std[1])))
+        out = x @ self._heads[0] + self._heads[1]
+        mean, s = out[: self._action_size], 1 / (1 + np.exp(-out[self._action_size :]))
         std = self.policy.min_std + (self.policy.max_std - self.policy.min_std) * s
         return mean, std
 
@@ -86,10 +100,16 @@ class ActingPolicy:
         self, obs: np.ndarray, goal: np.ndarray, sample: bool = True
     ) -> tuple[np.ndarray, float]:
         """(normalised action, its behaviour log-probability); the mean when ``sample`` is off."""
-        mean, std = self._forward(np.concatenate([obs, goal]).astype(np.float64))
-        noise = self.rng.standard_normal(mean.shape) if sample else np.zeros_like(mean)
-        a = mean + std * noise
-        logp = float(np.sum(-0.5 * noise**2 - np.log(std) - 0.5 * np.log(2 * np.pi)))
+        x = np.concatenate([obs, goal]) if len(goal) else obs
+        mean, std = self._forward(x.astype(np.float64))
+        if sample:
+            noise = self.rng.standard_normal(mean.shape)
+            a = mean + std * noise
+            sq = float(noise @ noise)
+        else:
+            a, sq = mean, 0.0
+        # log N(a; μ, σ²) = Σ −½ε² − log σ − ½ log 2π with ε the standard normal noise
+        logp = -0.5 * sq - float(np.log(std).sum()) - len(std) * _HALF_LOG_2PI
         return a.astype(np.float32), logp
 
     def to_env(self, action: np.ndarray) -> np.ndarray:
@@ -108,36 +128,42 @@ class Actor:
 
     def collect(self, n: int) -> tuple[Transitions, list[dict[str, float]]]:
         """``n`` environment steps; the transitions and the stats of episodes that ended."""
-        rows: dict[str, list] = {k: [] for k in Transitions.__dataclass_fields__}
+        env = self.env
+        obs = np.empty((n, env.obs_size), np.float32)
+        next_obs = np.empty((n, env.obs_size), np.float32)
+        goal = np.empty((n, env.goal_size), np.float32)
+        action = np.empty((n, env.action_size), np.float32)
+        costs = np.empty((n, env.n_costs), np.float32)
+        logp, reward, discount = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n)
+        episode = np.empty(n, np.int64)
         finished: list[dict[str, float]] = []
-        for _ in range(n):
+        ep = self._ep
+        for i in range(n):
             s = self.step_
-            action, logp = self.policy.act(s.obs, s.goal)
-            nxt = self.env.step(self.policy.to_env(action))
-            for key, value in (
-                ("obs", s.obs), ("goal", s.goal), ("action", action), ("logp", logp),
-                ("reward", nxt.reward), ("costs", nxt.costs), ("discount", nxt.discount),
-                ("next_obs", nxt.obs), ("episode", self.episode),
-            ):  # fmt: skip
-                rows[key].append(value)
-            self._ep["reward"] += nxt.info.get("task_reward", nxt.reward)
-            self._ep["cost"] += float(nxt.costs.sum())
-            self._ep["steps"] += 1
+            a, logp[i] = self.policy.act(s.obs, s.goal)
+            nxt = env.step(self.policy.to_env(a))
+            obs[i], goal[i], action[i], next_obs[i], costs[i] = s.obs, s.goal, a, nxt.obs, nxt.costs
+            reward[i], discount[i], episode[i] = nxt.reward, nxt.discount, self.episode
+            ep["reward"] += nxt.info.get("task_reward", nxt.reward)
+            ep["cost"] += float(nxt.costs.sum())
+            ep["steps"] += 1
             if nxt.last:
-                steps = self._ep["steps"]
+                steps = ep["steps"]
                 finished.append(
                     {
-                        "train/episode_reward": self._ep["reward"] / steps,
-                        "train/episode_penalty": self._ep["cost"] / steps,
-                        "train/episode_return": self._ep["reward"],
+                        "train/episode_reward": ep["reward"] / steps,
+                        "train/episode_penalty": ep["cost"] / steps,
+                        "train/episode_return": ep["reward"],
                     }
                 )
-                self._ep = {"reward": 0.0, "cost": 0.0, "steps": 0}
+                ep = self._ep = {"reward": 0.0, "cost": 0.0, "steps": 0}
                 self.episode += 1
-                nxt = self.env.reset()
+                nxt = env.reset()
             self.step_ = nxt
-        tr = Transitions(**{k: np.asarray(v, dtype=np.float32) for k, v in rows.items()})
-        tr.episode = tr.episode.astype(np.int64)
+        tr = Transitions(
+            obs=obs, goal=goal, action=action, logp=logp, reward=reward, costs=costs,
+            discount=discount.astype(np.float32), next_obs=next_obs, episode=episode,
+        )  # fmt: skip
         return tr, finished
 
 
@@ -148,11 +174,15 @@ def _actor_main(
     weights_in: Any,
     stop: Any,
     chunk: int,
+    ready: Any,
+    go: Any,
 ) -> None:
     """Body of one actor process: collect chunks until told to stop."""
     torch.set_num_threads(1)
     cfg = TrainConfig.model_validate_json(cfg_json)
     actor = Actor(cfg, seed=cfg.seed + 1000 * (index + 1))
+    ready.set()
+    go.wait()  # all actors start acting together (see ActorPool)
     while not stop.is_set():
         with contextlib.suppress(queue_mod.Empty):
             actor.policy.load(weights_in.get_nowait())
@@ -168,10 +198,11 @@ class ActorPool:
         self.out = ctx.Queue(maxsize=64)
         self.stop = ctx.Event()
         self.weight_queues = [ctx.Queue(maxsize=1) for _ in range(cfg.actors)]
+        ready, go = [ctx.Event() for _ in range(cfg.actors)], ctx.Event()
         self.procs = [
             ctx.Process(
                 target=_actor_main,
-                args=(cfg.model_dump_json(), i, self.out, q, self.stop, chunk),
+                args=(cfg.model_dump_json(), i, self.out, q, self.stop, chunk, ready[i], go),
                 daemon=True,
             )
             for i, q in enumerate(self.weight_queues)
@@ -179,6 +210,15 @@ class ActorPool:
         self.publish(weights)
         for p in self.procs:
             p.start()
+        # Process start-up (imports, physics) takes seconds and differs between actors, while
+        # acting runs at thousands of steps/s: without a common start the first actor could
+        # fill a short run's replay alone. Wait until every actor is built, then release all.
+        while not all(e.wait(timeout=0.05) for e in ready):
+            dead = [i for i, p in enumerate(self.procs) if not p.is_alive()]
+            if dead:
+                self.close()
+                raise RuntimeError(f"actor process {dead[0]} exited during start-up")
+        go.set()
 
     def publish(self, weights: dict[str, torch.Tensor]) -> None:
         """Offer new weights to every actor; an actor that has not taken the last set keeps it."""

@@ -3,6 +3,13 @@
 It reads top to bottom like the paper: sample sequences, Retrace targets from the target
 networks (Eq. 7), critic and λ' losses (Eq. 8), then MPO's E-step (Eq. 9) and decoupled M-step
 (Eqs. 10–12) on the method's action value (Q_λ' for the constrained methods).
+
+It computes exactly that update, arranged for speed on a CPU, where an update is a few hundred
+small tensor ops around one large one (the target critic on N sampled actions at every state):
+the target passes run without autograd, the critic's state part once per state, both E-steps
+in one call, one fit to their summed weights, one backward pass for all three losses, fused
+Adam, and metrics only when asked for. tests/trainer/test_learner.py checks it against the plain
+form of the same update.
 """
 
 from __future__ import annotations
@@ -17,7 +24,10 @@ from trainer import losses
 from trainer.config import TrainConfig
 from trainer.methods import Method
 from trainer.networks import Critic, GaussianPolicy
-from trainer.replay import SequenceReplay
+from trainer.replay import SequenceReplay, split_fields
+
+METRICS_EVERY = 10
+"""the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
 
 
 class Learner:
@@ -49,18 +59,24 @@ class Learner:
         self.log_temperature_penalty = torch.zeros((), device=device, requires_grad=True)
         self.log_alpha_mean = torch.zeros((), device=device)
         self.log_alpha_cov = torch.full((), 2.3, device=device)
-        self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.policy_lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, foreach=True)
+        # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
+        self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.policy_lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, fused=True)
         self.dual_opt = torch.optim.Adam(
-            [self.log_temperature, self.log_temperature_penalty], lr=cfg.dual_lr
+            [self.log_temperature, self.log_temperature_penalty], lr=cfg.dual_lr, fused=True
         )
         self.updates = 0
         self.has_goal = goal_size > 0
+        self._fixed_bound: torch.Tensor | None = None
+        self._critic_params = list(self.critic.parameters())
+        self._policy_params = list(self.policy.parameters())
+        self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
 
     # --- helpers ------------------------------------------------------------------------------
     def _batch(self) -> dict[str, torch.Tensor]:
-        raw = self.replay.sample(self.cfg.batch_size, self.cfg.seq_len)
-        return {k: torch.as_tensor(v, device=self.device) for k, v in raw.items()}
+        """Sequences [T, B, ...] per field: one gather in the replay, one tensor, views of it."""
+        rows = self.replay.sample_rows(self.cfg.batch_size, self.cfg.seq_len)
+        return split_fields(torch.from_numpy(rows).to(self.device), self.replay.layout)
 
     def _bound(self, goal: torch.Tensor) -> torch.Tensor | None:
         """Per-step bound r̄ for every state: the goal z when conditional, else the fixed one."""
@@ -68,29 +84,43 @@ class Learner:
             return goal[..., 0]
         if self.cfg.bound is None:
             return None
-        return torch.full(goal.shape[:-1], self.cfg.bound, device=self.device)
+        if self._fixed_bound is None or self._fixed_bound.shape != goal.shape[:-1]:
+            self._fixed_bound = torch.full(goal.shape[:-1], self.cfg.bound, device=self.device)
+        return self._fixed_bound
 
     # --- Algorithm 1 --------------------------------------------------------------------------
-    def step(self) -> dict[str, float]:
-        """One learner update; returns its metrics (namespaced keys)."""
+    def step(self, with_metrics: bool = True) -> dict[str, float]:
+        """One learner update; returns its metrics (namespaced keys), or {} without
+        ``with_metrics`` (the loop asks only on updates whose metrics it logs: computing them
+        costs dozens of small ops per update)."""
         cfg, method = self.cfg, self.method
         b = self._batch()  # line 4: sample sequences [T, B, ...]
-        x = torch.cat([b["obs"], b["goal"]], -1)  # s_0..s_{T-1} (with z)
-        x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
+        if self.has_goal:
+            x = torch.cat([b["obs"], b["goal"]], -1)  # s_0..s_{T-1} (with z)
+            x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
+        else:
+            x, x_last = b["obs"], b["next_obs"][-1:]
         x_ext = torch.cat([x, x_last], 0)  # s_0..s_T: next_obs[t] is obs[t+1] inside a sequence
         r_bar = self._bound(b["goal"])
         v_bar = None if r_bar is None else r_bar / (1.0 - cfg.gamma)  # V̄_r = r̄/(1−γ)
 
-        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces.
+        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces. The
+        # target critic's passes, the bulk of an update, run in inference mode (no autograd
+        # bookkeeping); everything the policy loss reuses is made under no_grad, because tensors
+        # made in inference mode cannot be saved for a backward pass.
         with torch.no_grad():
             mean_old, std_old = self.target_policy(x_ext)
             samples = losses.gaussian_sample(mean_old, std_old, cfg.num_samples)  # [N, T+1, B, A]
-            q_samples = self.target_critic.q_sampled(x_ext, samples)  # [N, T+1, B, H]
+        with torch.inference_mode():
+            # The state part φ_s(s) once per state, for the N sampled actions and for
+            # Q'(s_t, a_t) of the replayed ones.
+            feat_old = self.target_critic.state_features(x_ext)
+            q_samples = self.target_critic.q_from_features(feat_old.unsqueeze(0), samples)
+            q_target = self.target_critic.q_from_features(feat_old[:-1], b["action"])
+        with torch.no_grad():
             v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
-            q_target = self.target_critic.q(x, b["action"])  # Q'(s_t, a_t)
-            log_pi = torch.distributions.Normal(mean_old[:-1], std_old[:-1]).log_prob(b["action"])
-            log_rho = log_pi.sum(-1) - b["logp"]
-            traces = cfg.retrace_lambda * log_rho.exp().clamp(max=1.0)  # c = min(1, π/b)
+            log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
+            traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)  # min(1, π/b)
             reward = method.transform_reward(b["reward"], r_bar)
             rewards = torch.cat([reward.unsqueeze(-1), b["costs"]], -1)  # heads: r, c_1..c_K
             discounts = (cfg.gamma * b["discount"]).unsqueeze(-1)
@@ -98,11 +128,10 @@ class Learner:
                 rewards, discounts.expand_as(rewards), v_ext[1:], q_target, traces.unsqueeze(-1)
             )
 
-        # Critic update (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
+        # Critic loss (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
         feat = self.critic.state_features(x)
         q = self.critic.q_from_features(feat, b["action"])
         loss_q = losses.critic_loss(q, targets)
-        metrics: dict[str, float] = {}
         lam = None
         loss_critic = loss_q
         if method.uses_lambda:
@@ -112,35 +141,36 @@ class Learner:
                 lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max
             )
             loss_critic = loss_q + cfg.beta * loss_lam
-            metrics.update(self._lambda_metrics(lam, v_ext[:-1, ..., 0] - v_bar, loss_lam))
-        self.critic_opt.zero_grad(set_to_none=True)
-        loss_critic.backward()
-        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), cfg.grad_clip)
-        self.critic_opt.step()
 
-        # Policy update (lines 11–12): MPO on the method's action value at s_0..s_{T-1}.
+        # Policy loss (lines 11–12): MPO on the method's action value at s_0..s_{T-1}. It does
+        # not depend on the online critic (targets and λ' are stopped), so the critic, policy
+        # and dual losses share one backward pass and each optimiser steps on its own gradients.
         q_old = q_samples[:, :-1]
         q_policy = method.policy_q(q_old[..., 0], q_old[..., 1:].sum(-1), v_bar, lam)
         a = samples[:, :-1].flatten(1, 2)  # [N, T·B, A]
-        weights, loss_temp = losses.e_step(q_policy.flatten(1), self.log_temperature, cfg.epsilon)
-        weights_pen, loss_temp_pen = losses.e_step(
-            losses.action_penalty(a), self.log_temperature_penalty, cfg.epsilon_penalty
+        # Both E-steps (Eq. 9 on Q and MO-MPO's action penalty) in one call: [N, 2, T·B].
+        weights, loss_temp = losses.e_step(
+            torch.stack([q_policy.flatten(1), losses.action_penalty(a)], 1),
+            torch.stack([self.log_temperature, self.log_temperature_penalty]).unsqueeze(-1),
+            self._epsilons,
         )
         mean, std = (t.flatten(0, 1) for t in self.policy(x))
         mu_old, sd_old = mean_old[:-1].flatten(0, 1), std_old[:-1].flatten(0, 1)
-        fit = 0.0
-        for w in (weights, weights_pen):  # decoupled fits: mean with σ_old, σ with μ_old
-            fit = fit + losses.weighted_log_likelihood(a, w, mean, sd_old)
-            fit = fit + losses.weighted_log_likelihood(a, w, mu_old, std)
+        # Decoupled fits, mean with σ_old and σ with μ_old, to both weight sets at once.
+        w = weights.sum(1)
+        fit = losses.weighted_log_likelihood(a, w, mean, sd_old)
+        fit = fit + losses.weighted_log_likelihood(a, w, mu_old, std)
         kl_mean, kl_cov = (k.mean() for k in losses.decoupled_kl(mu_old, sd_old, mean, std))
         alpha_mean, alpha_cov = self.log_alpha_mean.exp(), self.log_alpha_cov.exp()
         loss_policy = -fit + alpha_mean * kl_mean + alpha_cov * kl_cov  # Eq. 11 as a penalty
-        self.policy_opt.zero_grad(set_to_none=True)
-        loss_policy.backward()
-        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
+
+        for opt in (self.critic_opt, self.policy_opt, self.dual_opt):
+            opt.zero_grad(set_to_none=True)
+        torch.autograd.backward([loss_critic, loss_policy, loss_temp])
+        torch.nn.utils.clip_grad_norm_(self._critic_params, cfg.grad_clip)
+        torch.nn.utils.clip_grad_norm_(self._policy_params, cfg.grad_clip)
+        self.critic_opt.step()
         self.policy_opt.step()
-        self.dual_opt.zero_grad(set_to_none=True)
-        (loss_temp + loss_temp_pen).backward()
         self.dual_opt.step()
         with torch.no_grad():  # keep the temperatures inside [1e-3, 1e3]
             self.log_temperature.clamp_(-6.9, 6.9)
@@ -151,6 +181,11 @@ class Learner:
         self.updates += 1
         if self.updates % cfg.target_update_period == 0:
             self.update_targets()
+        if not with_metrics:
+            return {}
+        metrics: dict[str, float] = {}
+        if lam is not None:
+            metrics.update(self._lambda_metrics(lam, v_ext[:-1, ..., 0] - v_bar, loss_lam))
         metrics.update(
             {
                 "critic/loss": loss_q.item(),
@@ -164,7 +199,7 @@ class Learner:
                 "mpo/kl_cov": kl_cov.item(),
                 "mpo/alpha_mean": alpha_mean.item(),
                 "mpo/alpha_cov": alpha_cov.item(),
-                "mpo/kl_weights": _kl_from_uniform(weights).item(),
+                "mpo/kl_weights": _kl_from_uniform(weights[:, 0]).item(),
                 "mpo/q_policy_mean": q_policy.mean().item(),
                 "mpo/policy_loss": loss_policy.item(),
                 "mpo/std_mean": std.mean().item(),
@@ -223,7 +258,10 @@ class Learner:
         for name in ("policy", "critic", "target_policy", "target_critic"):
             getattr(self, name).load_state_dict(state[name])
         for name in ("policy_opt", "critic_opt", "dual_opt"):
-            getattr(self, name).load_state_dict(state[name])
+            opt = getattr(self, name)
+            opt.load_state_dict(state[name])
+            for group in opt.param_groups:  # a checkpoint's groups bring their own flags
+                group.update(fused=True, foreach=None)
         with torch.no_grad():
             for name, value in state["duals"].items():
                 getattr(self, name).copy_(value.to(self.device))
@@ -237,9 +275,11 @@ def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:
 
 
 def timed_steps(learner: Learner, n: int) -> tuple[dict[str, float], float]:
-    """Run ``n`` updates; the last update's metrics and the updates per second."""
+    """Run ``n`` updates as the training loop does (metrics on every METRICS_EVERY-th); the
+    last metrics computed and the updates per second."""
     start = time.perf_counter()
     metrics: dict[str, float] = {}
     for _ in range(n):
-        metrics = learner.step()
+        want = (learner.updates + 1) % METRICS_EVERY == 0 or not metrics
+        metrics = learner.step(with_metrics=want) or metrics
     return metrics, n / max(time.perf_counter() - start, 1e-9)

@@ -23,7 +23,7 @@ import torch
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
 from trainer.config import TrainConfig
 from trainer.evaluate import evaluate
-from trainer.learner import Learner
+from trainer.learner import METRICS_EVERY, Learner
 from trainer.methods import get_method
 from trainer.replay import SequenceReplay, Transitions
 
@@ -192,10 +192,18 @@ class Trainer:
         return due - self.learner.updates
 
     def _update(self) -> bool:
-        """Do the updates owed so far (updates_per_step per env step); True if any ran."""
+        """Do the updates owed so far (updates_per_step per env step); True if any ran.
+
+        Learner metrics cost dozens of small tensor ops and host reads per update, so they are
+        computed on every METRICS_EVERY-th update (and on the first of each log interval): the
+        logged value is their mean over the interval, as before, from a sample of its updates.
+        """
         owed = self._owed_updates()
         for _ in range(owed):
-            self._means.add(self.learner.step())
+            want = self._means.n == 0 or (self.learner.updates + 1) % METRICS_EVERY == 0
+            metrics = self.learner.step(with_metrics=want)
+            if want:
+                self._means.add(metrics)
         return owed > 0
 
     # --- logging, evaluation, checkpoints -----------------------------------------------------

@@ -10,6 +10,8 @@ import math
 import torch
 import torch.nn.functional as F
 
+_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
 
 # --- policy evaluation ------------------------------------------------------------------------
 def retrace_targets(
@@ -86,19 +88,23 @@ def gaussian_sample(mean: torch.Tensor, std: torch.Tensor, n: int) -> torch.Tens
 
 # --- MPO E-step -----------------------------------------------------------------------------
 def e_step(
-    q: torch.Tensor, log_temperature: torch.Tensor, epsilon: float
+    q: torch.Tensor, log_temperature: torch.Tensor, epsilon: float | torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Non-parametric policy weights and the temperature dual loss (Eq. 9).
 
     ``q`` is [N, B]: N sampled actions per state. The weights are softmax_N(Q/η) with Q and η
     stopped; the dual g(η) = η·ε + η·mean_B log mean_N exp(Q/η) is minimised over η (in log space).
+
+    Several E-steps with their own temperatures run as one: ``q`` [N, K, B] with
+    ``log_temperature`` and ``epsilon`` of shape [K, 1]; the duals of the K objectives are summed
+    (each temperature only sees its own term, so the gradients are those of K separate calls).
     """
     temperature = log_temperature.exp()
     q = q.detach()
     weights = torch.softmax(q / temperature.detach(), dim=0)
     log_mean_exp = torch.logsumexp(q / temperature, dim=0) - math.log(q.shape[0])
-    dual = temperature * epsilon + temperature * log_mean_exp.mean()
-    return weights, dual
+    dual = temperature * epsilon + temperature * log_mean_exp.mean(-1, keepdim=True)
+    return weights, dual.sum()
 
 
 # --- MPO M-step -------------------------------------------------------------------------------
@@ -117,15 +123,25 @@ def decoupled_kl(
     return kl_mean, kl_cov
 
 
+def gaussian_log_prob(x: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
+    """log N(x; μ, diag σ²), summed over the last (action) dimension.
+
+    Written out instead of through torch.distributions.Normal: the learner calls it on every
+    update and building the distribution object costs more than the arithmetic.
+    """
+    z = (x - mean) / std
+    return (-0.5 * z.pow(2) - std.log()).sum(-1) - x.shape[-1] * _HALF_LOG_2PI
+
+
 def weighted_log_likelihood(
     actions: torch.Tensor, weights: torch.Tensor, mean: torch.Tensor, std: torch.Tensor
 ) -> torch.Tensor:
     """Σ_N w·log N(a; μ, diag σ²), averaged over states (Eq. 10's objective).
 
-    ``actions`` [N, B, A], ``weights`` [N, B], ``mean``/``std`` [B, A].
+    ``actions`` [N, B, A], ``weights`` [N, B], ``mean``/``std`` [B, A]. Linear in ``weights``, so
+    the fits to two E-steps' weights on the same actions are one fit to their sum.
     """
-    log_prob = torch.distributions.Normal(mean, std).log_prob(actions).sum(-1)
-    return (weights * log_prob).sum(0).mean()
+    return (weights * gaussian_log_prob(actions, mean, std)).sum(0).mean()
 
 
 def kl_dual_step(

@@ -13,11 +13,15 @@ from torch.distributions import Independent, Normal
 
 
 def mlp(sizes: tuple[int, ...], first_norm: bool = True) -> nn.Sequential:
-    """Linear layers with ELU after each; layer norm + tanh after the first (as in Acme)."""
+    """Linear layers with ELU after each; layer norm + tanh after the first (as in Acme).
+
+    The ELUs work in place on the linear layer's output (which no backward pass needs), saving
+    an allocation and a pass over the largest activations of the learner's update.
+    """
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(sizes, sizes[1:], strict=False)):
         layers.append(nn.Linear(a, b))
-        layers += [nn.LayerNorm(b), nn.Tanh()] if i == 0 and first_norm else [nn.ELU()]
+        layers += [nn.LayerNorm(b), nn.Tanh()] if i == 0 and first_norm else [nn.ELU(inplace=True)]
     return nn.Sequential(*layers)
 
 
@@ -98,8 +102,13 @@ class Critic(nn.Module):
         return self.state_in(x)
 
     def q_from_features(self, feat: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """Q values [..., 1 + n_costs] (reward first) for features broadcastable against actions."""
-        h = torch.tanh(self.q_norm(feat + self.action_in(action)))
+        """Q values [..., 1 + n_costs] (reward first) for features broadcastable against actions.
+
+        In-place add and tanh: neither the action layer's output nor the norm's is needed by a
+        backward pass, and for N sampled actions these are the [N, ..., H] activations.
+        """
+        h = self.action_in(action).add_(feat)
+        h = self.q_norm(h).tanh_()
         return self.q_heads(self.q_torso(h))
 
     def q(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:

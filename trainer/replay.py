@@ -34,10 +34,25 @@ class Transitions:
         return len(self.reward)
 
 
+def _layout(shapes: dict[str, tuple[int, ...]]) -> dict[str, tuple[slice, tuple[int, ...]]]:
+    """Column range and shape of every field inside one row of a ring's float32 storage."""
+    out, start = {}, 0
+    for k in FIELDS:
+        width = int(np.prod(shapes[k], dtype=np.int64))
+        out[k] = (slice(start, start + width), shapes[k])
+        start += width
+    return out
+
+
 class _Ring:
+    """All fields of a transition side by side in one float32 row, so that sampling a batch is
+    a single gather (and one tensor for the learner) instead of one per field."""
+
     def __init__(self, capacity: int, shapes: dict[str, tuple[int, ...]]) -> None:
         self.capacity = capacity
-        self.data = {k: np.zeros((capacity, *s), np.float32) for k, s in shapes.items()}
+        self.layout = _layout(shapes)
+        width = max(sl.stop for sl, _ in self.layout.values())
+        self.storage = np.zeros((capacity, width), np.float32)
         self.episode = np.full(capacity, -1, np.int64)
         self.ptr = 0
         self.size = 0
@@ -48,8 +63,8 @@ class _Ring:
             tr = Transitions(**{k: getattr(tr, k)[-self.capacity :] for k in (*FIELDS, "episode")})
             n = self.capacity
         idx = (self.ptr + np.arange(n)) % self.capacity
-        for k in FIELDS:
-            self.data[k][idx] = getattr(tr, k).reshape(n, *self.data[k].shape[1:])
+        for k, (sl, _) in self.layout.items():
+            self.storage[idx, sl] = getattr(tr, k).reshape(n, -1)
         self.episode[idx] = tr.episode
         self.ptr = (self.ptr + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
@@ -106,14 +121,32 @@ class SequenceReplay:
     def can_sample(self, length: int) -> bool:
         return any(r.size >= length for r in self.rings)
 
-    def sample(self, batch: int, length: int) -> dict[str, np.ndarray]:
-        """``batch`` sequences of ``length`` steps: arrays [length, batch, ...] per field."""
+    @property
+    def layout(self) -> dict[str, tuple[slice, tuple[int, ...]]]:
+        """Where each field lies in a row of ``sample_rows``: (column slice, field shape)."""
+        return self.rings[0].layout
+
+    def sample_rows(self, batch: int, length: int) -> np.ndarray:
+        """``batch`` sequences of ``length`` steps as one float32 array [length, batch, width]."""
+        if len(self.rings) == 1:
+            idx = self.rings[0].sample_starts(batch, length, self.rng).T  # [length, batch]
+            return self.rings[0].storage[idx]
         sizes = np.array([r.size if r.size >= length else 0 for r in self.rings], float)
         counts = self.rng.multinomial(batch, sizes / sizes.sum())
-        parts: list[dict[str, np.ndarray]] = []
-        for ring, count in zip(self.rings, counts, strict=True):
-            if count == 0:
-                continue
-            idx = ring.sample_starts(int(count), length, self.rng).T  # [length, count]
-            parts.append({k: ring.data[k][idx] for k in FIELDS})
-        return {k: np.concatenate([p[k] for p in parts], axis=1) for k in FIELDS}
+        parts = [
+            ring.storage[ring.sample_starts(int(count), length, self.rng).T]
+            for ring, count in zip(self.rings, counts, strict=True)
+            if count > 0
+        ]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    def sample(self, batch: int, length: int) -> dict[str, np.ndarray]:
+        """``batch`` sequences of ``length`` steps: arrays [length, batch, ...] per field."""
+        rows = self.sample_rows(batch, length)
+        return split_fields(rows, self.layout)
+
+
+def split_fields(rows, layout: dict[str, tuple[slice, tuple[int, ...]]]) -> dict:
+    """Per-field views [..., *shape] of rows [..., width] (numpy arrays or torch tensors)."""
+    lead = tuple(rows.shape[:-1])
+    return {k: rows[..., sl].reshape(*lead, *shape) for k, (sl, shape) in layout.items()}

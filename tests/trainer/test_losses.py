@@ -165,3 +165,59 @@ def test_constrained_q_is_bounded_by_its_two_terms():
     # and it is the paper's fraction where that can be evaluated without overflow
     e = torch.exp(lam)
     torch.testing.assert_close(q, (e * (q_r - v_bar) - q_c) / (e + 1))
+
+
+# ---- the learner's fused forms equal the plain ones (numerically delicate rewrites) ---------
+
+
+def test_gaussian_log_prob_matches_torch_distributions():
+    x, mean, std = torch.randn(20, 7, 3) * 2, torch.randn(7, 3), torch.rand(7, 3) * 2 + 1e-3
+    expected = torch.distributions.Normal(mean, std).log_prob(x).sum(-1)
+    torch.testing.assert_close(losses.gaussian_log_prob(x, mean, std), expected)
+
+
+def test_stacked_e_steps_equal_separate_ones():
+    q1, q2 = torch.randn(10, 6) * 3, -torch.rand(10, 6)
+    t1 = torch.tensor(math.log(0.7), requires_grad=True)
+    t2 = torch.tensor(math.log(2.0), requires_grad=True)
+    w1, d1 = losses.e_step(q1, t1, 0.1)
+    w2, d2 = losses.e_step(q2, t2, 1e-3)
+    g1, g2 = torch.autograd.grad(d1 + d2, (t1, t2))
+    w, d = losses.e_step(
+        torch.stack([q1, q2], 1), torch.stack([t1, t2]).unsqueeze(-1), torch.tensor([[0.1], [1e-3]])
+    )
+    torch.testing.assert_close(w[:, 0], w1)
+    torch.testing.assert_close(w[:, 1], w2)
+    torch.testing.assert_close(d, d1 + d2)
+    s1, s2 = torch.autograd.grad(d, (t1, t2))
+    torch.testing.assert_close((s1, s2), (g1, g2))
+
+
+def test_one_fit_to_summed_weights_equals_two_fits():
+    a = torch.randn(12, 5, 2)
+    w1, w2 = torch.softmax(torch.randn(12, 5), 0), torch.softmax(torch.randn(12, 5), 0)
+    mean = torch.randn(5, 2, requires_grad=True)
+    std = (torch.rand(5, 2) + 0.3).requires_grad_()
+    two = sum(losses.weighted_log_likelihood(a, w, mean, std) for w in (w1, w2))
+    one = losses.weighted_log_likelihood(a, w1 + w2, mean, std)
+    torch.testing.assert_close(one, two)
+    torch.testing.assert_close(
+        torch.autograd.grad(one, (mean, std)), torch.autograd.grad(two, (mean, std))
+    )
+
+
+def test_in_place_critic_layers_compute_the_plain_forward_and_gradients():
+    critic = Critic(4, 2, (16, 8), n_costs=2, lambda_init=3.0)
+    x, a = torch.randn(6, 4), torch.randn(6, 2)
+    c = critic
+    h = torch.tanh(c.q_norm(c.state_in(x) + c.action_in(a)))
+    lin = c.q_torso[0]
+    expected = c.q_heads(torch.nn.functional.elu(lin(h)))
+    got = critic.q(x, a)
+    torch.testing.assert_close(got, expected, rtol=0, atol=0)
+    params = [p for n, p in critic.named_parameters() if not n.startswith("lam_")]
+    g_got = torch.autograd.grad(got.sum(), params, allow_unused=True)
+    g_exp = torch.autograd.grad(expected.sum(), params, allow_unused=True)
+    for gg, ge in zip(g_got, g_exp, strict=True):
+        if ge is not None:  # ELU's in-place backward reads its output: last-bit differences
+            torch.testing.assert_close(gg, ge, rtol=1e-6, atol=1e-6)

@@ -296,3 +296,40 @@ def test_goal_axis_needs_a_conditional_env():
     dim = get_spec("cheetah-velocity").heatmap[1]
     with pytest.raises(ValueError, match="conditional"):
         dim.apply(np.zeros(17), np.zeros(0), 0.3)
+
+
+# ---- the per-step fast paths equal the suite's functions -----------------------------------
+
+
+def test_scalar_tolerances_equal_the_suites():
+    from dm_control.utils import rewards
+
+    from trainer.tasks.base import gaussian_tolerance
+
+    values = [0.0, -0.0, 1e-9, -1e-9, 0.3, -0.7, 2.0, -2.0, 5.0, 17.0, -123.4]
+    for margin in (2.0, 5.0):
+        for x in values:
+            expected = float(rewards.tolerance(x, margin=margin))
+            assert gaussian_tolerance(x, margin) == pytest.approx(expected, rel=1e-15, abs=0)
+
+
+@pytest.mark.parametrize("name", CONTROL_TERM_TASKS)
+def test_control_factor_and_force_norm_equal_the_suites_formulas(name):
+    from dm_control.utils import rewards
+
+    from trainer.tasks.base import actuator_force_norm, suite_control_factor
+
+    env = make_env(name, seed=2)
+    env.reset()
+    actions = random_actions(env, 10) * 1.5  # some beyond the bounds, clipped by the env
+    actions[0] = 0.0
+    for action in actions:
+        env.step(action)
+        physics = env.physics
+        small = rewards.tolerance(
+            physics.control(), margin=1, value_at_margin=0, sigmoid="quadratic"
+        )
+        assert suite_control_factor(physics) == pytest.approx((4 + np.mean(small)) / 5, rel=1e-15)
+        gear = physics.model.actuator_gear[:, 0]
+        expected = np.linalg.norm(gear * physics.data.actuator_force)
+        assert actuator_force_norm(physics) == pytest.approx(expected, rel=1e-12)

@@ -14,8 +14,9 @@ and the functions below compute the physical quantities the costs are made of.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from dm_control.utils import rewards
 
 REWARD_MODES = ("task", "original")
 
@@ -82,9 +83,26 @@ def suite_control_factor(physics) -> float:
 
     Both suites multiply their reward by (4 + mean_i tol(u_i)) / 5, where tol is 1 at u = 0 and
     falls quadratically to 0 at |u| = 1. Removing exactly this factor gives the task reward.
+    That tolerance (rewards.tolerance with bounds (0, 0), margin 1, value_at_margin 0, sigmoid
+    "quadratic") is 1 − u² for |u| < 1 and 0 beyond, written out here: it runs every step.
     """
-    small = rewards.tolerance(physics.control(), margin=1, value_at_margin=0, sigmoid="quadratic")
-    return float((4.0 + np.mean(small)) / 5.0)
+    u = physics.data.ctrl
+    if len(u) == 1:
+        x = float(u[0])
+        return (4.0 + (1.0 - x * x if abs(x) < 1 else 0.0)) / 5.0
+    return float((4.0 + np.mean(np.where(np.abs(u) < 1, 1.0 - u * u, 0.0))) / 5.0)
+
+
+_GAUSSIAN_SCALE = math.sqrt(-2 * math.log(0.1))
+
+
+def gaussian_tolerance(x: float, margin: float) -> float:
+    """rewards.tolerance(x, bounds=(0, 0), margin=margin) (gaussian, value 0.1 at the margin)
+    for one float, with the suite's arithmetic but without numpy's per-call overhead."""
+    if x == 0.0:
+        return 1.0
+    d = abs(x) / margin * _GAUSSIAN_SCALE
+    return math.exp(-0.5 * (d * d))
 
 
 def actuator_force_norm(physics) -> float:
@@ -93,8 +111,12 @@ def actuator_force_norm(physics) -> float:
     For the suite's motors actuator_force = u (gain 1), so this is ‖gear·u‖₂ in N for slide
     joints and N·m for hinges; for a 1-D actuator it is |gear·u|.
     """
-    gear = physics.model.actuator_gear[:, 0]
-    return float(np.linalg.norm(gear * physics.data.actuator_force))
+    force = physics.data.actuator_force
+    gear = physics.model.actuator_gear
+    if len(force) == 1:
+        return abs(float(gear[0, 0]) * float(force[0]))
+    f = gear[:, 0] * force
+    return math.sqrt(float(f @ f))
 
 
 def mechanical_power(physics) -> float:
