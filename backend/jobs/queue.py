@@ -120,7 +120,8 @@ class JobQueue:
         """
         config = dict(config)
         run = self.store.create_run(
-            experiment=experiment, name=name, config=config, tags=list(tags),
+            experiment=experiment, name=name or default_run_name(config), config=config,
+            tags=list(tags),
             seed=config.get("seed"), task=config.get("task"), method=config.get("method"),
             status="queued",
         )  # fmt: skip
@@ -342,3 +343,19 @@ class JobQueue:
             total = s.scalar(select(func.count()).select_from(Sweep))
             rows = s.scalars(select(Sweep).order_by(Sweep.id.desc()).limit(limit).offset(offset))
             return [SweepView.of(r) for r in rows], int(total or 0)
+
+
+def default_run_name(config: Mapping[str, Any]) -> str:
+    """A name a user can read in the runs table: task, method, what sets it apart, seed."""
+    parts = [str(config.get("task", "run")), str(config.get("method", ""))]
+    if config.get("target_range"):
+        lo, hi = config["target_range"]
+        parts.append(f"z∈[{lo:g},{hi:g}]")
+    elif config.get("target") is not None:
+        parts.append(f"v={config['target']:g}")
+    elif config.get("bound") is not None:
+        parts.append(f"r̄={config['bound']:g}")
+    if config.get("alpha") is not None:
+        parts.append(f"α={config['alpha']:g}")
+    parts.append(f"seed {config.get('seed', 0)}")
+    return " ".join(p for p in parts if p)
