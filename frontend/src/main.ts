@@ -9,6 +9,7 @@ import { currentRoute, onRoute, rerender, route, startRouter } from "./router";
 import { h, mount } from "./ui/dom";
 import { getSelection } from "./ui/selection";
 import { compareView } from "./views/compare";
+import { launchView } from "./views/launch";
 import { paretoView } from "./views/pareto";
 import { runView } from "./views/run";
 import { runsView } from "./views/runs";
@@ -19,6 +20,7 @@ route("run", "/runs/:id", runView);
 route("compare", "/compare", compareView);
 route("pareto", "/pareto", paretoView);
 route("tables", "/tables", tablesView);
+route("launch", "/launch", launchView);
 
 const nav = document.getElementById("nav")!;
 const drawNav = () => {
@@ -29,7 +31,8 @@ const drawNav = () => {
     link("runs", "/runs", "Runs"),
     link("compare", ids.length ? `/compare?ids=${ids.join(",")}` : "/compare", "Compare"),
     link("pareto", "/pareto", "Pareto"),
-    link("tables", "/tables", "Tables"));
+    link("tables", "/tables", "Tables"),
+    link("launch", "/launch", "Launch"));
 };
 onRoute(drawNav);
 window.addEventListener("anycost:selection", drawNav);

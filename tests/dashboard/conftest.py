@@ -7,6 +7,7 @@ in test-artifacts/ (git-ignored).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import socket
@@ -63,15 +64,13 @@ def _ensure_built() -> None:
     subprocess.run([npm, "run", "build"], cwd=front, check=True)
 
 
-@pytest.fixture(scope="session")
-def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
-    """One server for the module's tests, seeded once; tests compute expectations from the API."""
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+@contextlib.contextmanager
+def serve(data: Path) -> Iterator[str]:
+    """A real `anycost serve` (local job executor) over `data` on a free port; yields its URL."""
     _ensure_built()
-    data = tmp_path_factory.mktemp("dashboard") / "data"
+    data.mkdir(parents=True, exist_ok=True)
     port = _free_port()
-    log = data.parent / "server.log"
+    log = data.parent / f"server-{port}.log"
     cmd = [
         sys.executable,
         "-m",
@@ -98,9 +97,7 @@ def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"anycost serve did not start: {log.read_text()}")
             time.sleep(0.1)
-        runs = seed_all(url)
-        with httpx.Client(base_url=url, timeout=10) as api:
-            yield Dashboard(url, api, runs)
+        yield url
     finally:
         proc.terminate()
         try:
@@ -108,6 +105,17 @@ def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture(scope="session")
+def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
+    """One server for the module's tests, seeded once; tests compute expectations from the API."""
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+    with serve(tmp_path_factory.mktemp("dashboard") / "data") as url:
+        runs = seed_all(url)
+        with httpx.Client(base_url=url, timeout=10) as api:
+            yield Dashboard(url, api, runs)
 
 
 @pytest.fixture(scope="session")
@@ -120,6 +128,12 @@ def browser() -> Iterator[object]:
         b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "allow_console(text): console errors containing text do not fail the test"
+    )
 
 
 @pytest.hookimpl(wrapper=True)
@@ -143,4 +157,7 @@ def page(browser, dashboard: Dashboard, request: pytest.FixtureRequest) -> Itera
         ARTIFACTS.mkdir(exist_ok=True)
         pg.screenshot(path=str(ARTIFACTS / f"{request.node.name}.png"), full_page=True)
     context.close()
+    # A test that provokes an error response on purpose names the console line it expects.
+    allowed = [m.args[0] for m in request.node.iter_markers("allow_console")]
+    errors = [e for e in errors if not any(a in e for a in allowed)]
     assert not errors, f"browser console errors: {errors}"

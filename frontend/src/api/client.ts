@@ -5,10 +5,17 @@
  */
 
 import type { paths } from "./schema";
-import type { RunStatus } from "./types";
+import type { ConfigSchema, RunStatus, TaskSpec } from "./types";
 
 type Json<P extends keyof paths> = paths[P] extends {
   get: { responses: { 200: { content: { "application/json": infer T } } } };
+}
+  ? T
+  : never;
+
+/** The body a POST route returns with `code` (201 for creations, 200 for actions). */
+type Posted<P extends keyof paths, C extends number = 200> = paths[P] extends {
+  post: { responses: { [K in C]: { content: { "application/json": infer T } } } };
 }
   ? T
   : never;
@@ -37,7 +44,19 @@ export function withQuery(path: string, query: Query = {}): string {
 }
 
 async function get<T>(url: string, signal?: AbortSignal): Promise<T> {
-  const res = await fetch(url, { signal, headers: { Accept: "application/json" } });
+  return request<T>(url, { signal });
+}
+
+async function post<T>(url: string, body?: unknown): Promise<T> {
+  return request<T>(url, {
+    method: "POST",
+    body: body === undefined ? undefined : JSON.stringify(body),
+    headers: body === undefined ? {} : { "Content-Type": "application/json" },
+  });
+}
+
+async function request<T>(url: string, init: RequestInit): Promise<T> {
+  const res = await fetch(url, { ...init, headers: { Accept: "application/json", ...(init.headers ?? {}) } });
   if (!res.ok) {
     let detail: unknown = res.statusText;
     try {
@@ -56,12 +75,14 @@ export interface RunFilters {
   status?: RunStatus | "";
   task?: string;
   method?: string;
+  /** only these runs (one request for Compare) */
+  run_ids?: readonly number[];
   /** param name → exact value, sent as `param.<name>=<value>` */
   params?: Record<string, string>;
 }
 
 export function runFilterQuery(f: RunFilters): Query {
-  const q: Query = { q: f.q, status: f.status, task: f.task, method: f.method };
+  const q: Query = { q: f.q, status: f.status, task: f.task, method: f.method, run_ids: f.run_ids };
   for (const [k, v] of Object.entries(f.params ?? {})) q[`param.${k}`] = v;
   return q;
 }
@@ -90,4 +111,28 @@ export const api = {
   fileUrl: (id: number, path: string) =>
     `/api/runs/${id}/files/${path.split("/").map(encodeURIComponent).join("/")}`,
   metricsCsvUrl: (id: number, keys?: readonly string[]) => withQuery(`/api/runs/${id}/metrics.csv`, { keys }),
+  tasks: () => get<{ data: TaskSpec[]; count: number }>("/api/tasks"),
+
+  // -- jobs and sweeps (backend/api/routes/jobs.py, sweeps.py) -------------------------------
+  jobSchema: () => get<ConfigSchema>("/api/jobs/schema"),
+  listJobs: (q: { state?: string; run_id?: number; limit?: number } = {}, signal?: AbortSignal) =>
+    get<Json<"/api/jobs">>(withQuery("/api/jobs", { limit: 1000, ...q }), signal),
+  getJob: (id: number) => get<Json<"/api/jobs/{job_id}">>(`/api/jobs/${id}`),
+  submitJob: (body: { config: Record<string, unknown>; name?: string; experiment?: string }) =>
+    post<Posted<"/api/jobs", 201>>("/api/jobs", body),
+  cancelJob: (id: number) => post<Posted<"/api/jobs/{job_id}/cancel">>(`/api/jobs/${id}/cancel`),
+  retryJob: (id: number) => post<Posted<"/api/jobs/{job_id}/retry">>(`/api/jobs/${id}/retry`),
+  jobLogs: (id: number, tail = 200) => get<Json<"/api/jobs/{job_id}/logs">>(withQuery(`/api/jobs/${id}/logs`, { tail })),
+  jobLogStreamUrl: (id: number, tail = 200) => withQuery(`/api/jobs/${id}/logs/stream`, { tail }),
+  presets: () => get<Json<"/api/sweeps/presets">>("/api/sweeps/presets"),
+  createSweep: (body: SweepRequest) => post<Posted<"/api/sweeps", 201>>("/api/sweeps", body),
 };
+
+/** POST /api/sweeps: a preset (with `seeds`) or a base config × a grid. */
+export interface SweepRequest {
+  preset?: string;
+  base?: Record<string, unknown>;
+  grid?: Record<string, unknown[]>;
+  seeds?: number;
+  name?: string;
+}

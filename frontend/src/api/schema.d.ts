@@ -604,6 +604,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/tasks": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Tasks
+         * @description Every task the trainer knows, keyed by name.
+         */
+        get: operations["list_tasks_api_tasks_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1524,6 +1544,8 @@ export interface operations {
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
+                /** @description only these runs: ids separated by commas */
+                run_ids?: string | null;
                 limit?: number;
                 offset?: number;
                 /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
@@ -1600,6 +1622,8 @@ export interface operations {
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
+                /** @description only these runs: ids separated by commas */
+                run_ids?: string | null;
                 limit?: number;
                 offset?: number;
                 /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
@@ -2356,6 +2380,28 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_tasks_api_tasks_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        [key: string]: unknown;
+                    };
                 };
             };
         };

@@ -14,6 +14,40 @@ export type Artifact = S["ArtifactPublic"];
 export type RunEvent = S["EventPublic"];
 export type Health = S["Health"];
 export type RunStatus = NonNullable<S["RunUpdate"]["status"]>;
+export type Job = S["JobPublic"];
+export type JobState = Job["state"];
+export type JobProgress = S["Progress"];
+export type JobLogs = S["LogsPublic"];
+export type Preset = S["PresetPublic"];
+export type Sweep = S["SweepPublic"];
+
+/** One entry of GET /api/tasks (trainer/task_specs.py; typed loosely there, so spelled out here). */
+export interface TaskSpec {
+  name: string;
+  reward_range: [number, number];
+  default_bound: number;
+  velocity_task: boolean;
+  target_range: [number, number] | null;
+  reward_unit?: string;
+  episode_steps?: number;
+}
+
+/** A JSON-schema property of GET /api/jobs/schema (pydantic's output for TrainConfig). */
+export interface SchemaProp {
+  type?: string;
+  anyOf?: SchemaProp[];
+  items?: SchemaProp;
+  prefixItems?: SchemaProp[];
+  enum?: unknown[];
+  default?: unknown;
+  description?: string;
+  title?: string;
+}
+export interface ConfigSchema {
+  properties: Record<string, SchemaProp>;
+  required?: string[];
+  title?: string;
+}
 
 export const RUN_STATUSES: readonly RunStatus[] = [
   "queued",

@@ -92,6 +92,7 @@ export class ChartGroup {
       },
       hooks: {
         setSelect: [(u) => this.onSelect(u)],
+        draw: [(u) => reportDrawn(spec.title, u)],
       },
     };
     const u = new uPlot(opts, data as uPlot.AlignedData, el);
@@ -144,6 +145,17 @@ export class ChartGroup {
     this.zoomed = false;
     for (const c of this.charts) c.setData(c.data, true);
   }
+}
+
+/**
+ * Timing hook for bench/dashboard.py and the browser tests: after a chart draws, a page that
+ * defines `window.__anycostDrawn(title, lastStep, points)` is told the newest x it shows.
+ */
+function reportDrawn(title: string, u: uPlot): void {
+  const hook = (window as { __anycostDrawn?: (title: string, lastX: number | null, points: number) => void }).__anycostDrawn;
+  if (!hook) return;
+  const xs = u.data[0];
+  hook(title, xs.length ? (xs[xs.length - 1] as number) : null, xs.length);
 }
 
 /** Drop values a log axis cannot show (≤ 0) as gaps. */

@@ -169,10 +169,21 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     renderCharts();
   };
 
+  /**
+   * Points worth fetching per curve: about one per pixel of a chart's width (the grid's columns
+   * are at least 560 px). More are not drawn apart, and with 50 runs × 4 metrics the payload,
+   * not the drawing, is what a first render waits for.
+   */
+  const pointsPerChart = () => {
+    const w = chartsEl.clientWidth || 1200;
+    const perChart = w / Math.max(1, Math.floor((w + 10) / (560 + 10)));
+    return Math.min(Math.max(Math.round(perChart), 200), 1000);
+  };
+
   const loadSeries = async () => {
     if (!keys.length) return renderAll();
     try {
-      const res = await api.metrics(ids, { keys, max_points: 1000 });
+      const res = await api.metrics(ids, { keys, max_points: pointsPerChart() });
       for (const [rid, series] of Object.entries(res.runs)) {
         const cs = new CurveSet();
         cs.add(series);
@@ -186,9 +197,18 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   };
 
   const load = async () => {
-    const got = await Promise.allSettled(ids.map((i) => api.getRun(i)));
-    runs = got.flatMap((g) => (g.status === "fulfilled" ? [g.value] : []));
-    const missing = ids.filter((_, i) => got[i].status === "rejected");
+    // One request for every selected run (the run_ids filter), in the order they were selected.
+    let page: Run[];
+    try {
+      page = (await api.listRuns({ run_ids: ids }, Math.max(ids.length, 1))).data;
+    } catch (e) {
+      error.hidden = false;
+      error.textContent = `Could not load runs: ${(e as Error).message}`;
+      return;
+    }
+    const byId = new Map(page.map((r) => [r.id, r]));
+    runs = ids.flatMap((i) => (byId.has(i) ? [byId.get(i)!] : []));
+    const missing = ids.filter((i) => !byId.has(i));
     error.hidden = !missing.length;
     error.textContent = missing.length ? `Runs not found: ${missing.join(", ")}` : "";
     if (!keys.length) {

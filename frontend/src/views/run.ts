@@ -16,6 +16,9 @@ import { HEADLINE_KEYS, durationSeconds, etaSeconds, flattenConfig, paramText, p
 import { setQuery, type RouteContext } from "../router";
 import { chartControls, readChartState } from "../ui/controls";
 import { debounce, h, mount, progressBar, statusBadge } from "../ui/dom";
+import { mountLogTail } from "./run-logs";
+import { rerunCard } from "./run-rerun";
+import { viserCard } from "./run-viser";
 
 interface ChartEntry {
   u: uPlot;
@@ -48,10 +51,12 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
       setQuery(q);
       buildSections();
     }, 200) });
-  cards.append(configCard, latestCard, artifactsCard);
+  const rerun = rerunCard(id); // open in Rerun, λ heatmaps (views/run-rerun.ts)
+  cards.append(configCard, latestCard, artifactsCard, rerun.el, viserCard(id).el); // views/run-viser.ts
   mount(root, error, header,
     h("div", { class: "toolbar" }, chartControls(st, (what) => (what === "smooth" ? redrawAll() : buildSections())), keyFilter),
     cards, sections);
+  const closeLogs = mountLogTail(root, id); // the job's live log tail, below the charts
 
   const bound = () => {
     const b = Number(run ? flattenConfig(run.config).bound : NaN);
@@ -207,6 +212,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     renderLatest();
     buildSections();
     void renderArtifacts();
+    void rerun.refresh();
   };
 
   // History is read once the stream is open, so no point falls between the two (a point seen by
@@ -238,12 +244,16 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
       renderHeader();
       void loadRun();
     },
-    artifact: () => void renderArtifacts(),
+    artifact: () => {
+      void renderArtifacts();
+      void rerun.refresh();
+    },
     reconnected: () => void loadAll(),
   });
   const tick = setInterval(() => run?.status === "running" && renderHeader(), 5000);
   return () => {
     close();
+    closeLogs();
     clearTimeout(fallback);
     clearInterval(tick);
     if (frame) cancelAnimationFrame(frame);

@@ -1,13 +1,15 @@
 /**
  * Runs view: the table of runs with filters (text, status, task, method, param=value) sent to
  * the API, client-side sorting, configurable metric columns, selection → Compare, CSV export of
- * the same filters, and live refresh from the all-runs stream.
+ * the same filters, and live refresh from the all-runs stream. Runs launched as jobs show the
+ * job's progress and ETA (GET /api/jobs, matched by run_id) and cancel / retry buttons.
  */
 
 import { api, type RunFilters } from "../api/client";
 import { subscribe } from "../api/stream";
-import { RUN_STATUSES, type Run, type RunStatus } from "../api/types";
+import { RUN_STATUSES, type Job, type Run, type RunStatus } from "../api/types";
 import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
+import { canCancel, canRetry, isActive, jobsByRun } from "../lib/jobs";
 import {
   HEADLINE_KEYS, compareValues, durationSeconds, etaSeconds, latest, latestStep, paramOf, paramText,
   progress, summaryKeys,
@@ -68,20 +70,43 @@ function baseCols(): Col[] {
   ];
 }
 
-const tailCols: Col[] = [
-  {
-    id: "progress",
-    label: "progress",
-    value: (r) => progress(r),
-    cell: (r) => {
-      const p = progress(r);
-      const eta = etaSeconds(r);
-      return h("div", { class: "progress-cell" }, progressBar(p), h("span", { class: "muted small" },
-        `${fmtSteps(latestStep(r))}${eta !== undefined ? ` · ETA ${fmtDuration(eta)}` : ""}`));
+/** Progress of a run: its job's (steps done/total, steps/s, ETA) when it has one, else its metrics'. */
+function progressCell(r: Run, job: Job | undefined): HTMLElement {
+  if (job && (isActive(job.state) || job.progress.fraction !== null)) {
+    const p = job.progress;
+    const rate = p.steps_per_s ? ` · ${fmtNum(p.steps_per_s, 1)}/s` : "";
+    const eta = p.eta_s !== null && job.state === "running" ? ` · ETA ${fmtDuration(p.eta_s)}` : "";
+    const text = job.state === "queued" ? "queued" : `${fmtSteps(p.steps_done)}/${fmtSteps(p.steps_total)}${rate}${eta}`;
+    return h("div", { class: "progress-cell", dataset: { jobId: String(job.id), fraction: String(p.fraction ?? ""), eta: String(p.eta_s ?? "") } },
+      progressBar(p.fraction ?? undefined), h("span", { class: "muted small" }, text));
+  }
+  const p = progress(r);
+  const eta = etaSeconds(r);
+  return h("div", { class: "progress-cell" }, progressBar(p), h("span", { class: "muted small" },
+    `${fmtSteps(latestStep(r))}${eta !== undefined ? ` · ETA ${fmtDuration(eta)}` : ""}`));
+}
+
+function tailCols(jobs: Map<number, Job>, act: (job: Job, action: "cancel" | "retry") => void): Col[] {
+  const fraction = (r: Run) => jobs.get(r.id)?.progress.fraction ?? progress(r);
+  return [
+    { id: "progress", label: "progress", value: fraction, cell: (r) => progressCell(r, jobs.get(r.id)) },
+    { id: "duration", label: "duration", value: (r) => durationSeconds(r), cell: (r) => fmtDuration(durationSeconds(r)), num: true },
+    {
+      id: "actions",
+      label: "",
+      title: "cancel or retry the run's job",
+      value: (r) => jobs.get(r.id)?.state ?? "",
+      cell: (r) => {
+        const job = jobs.get(r.id);
+        if (!job) return "";
+        return h("div", { class: "row-actions" },
+          canCancel(job.state) ? h("button", { type: "button", name: "cancel", title: `cancel job ${job.id}`, onclick: () => act(job, "cancel") }, "Cancel") : null,
+          canRetry(job.state) ? h("button", { type: "button", name: "retry", title: `queue job ${job.id} again (resumes from its checkpoint)`, onclick: () => act(job, "retry") }, "Retry") : null,
+          job.state === "cancelling" ? h("span", { class: "muted small" }, "cancelling…") : null);
+      },
     },
-  },
-  { id: "duration", label: "duration", value: (r) => durationSeconds(r), cell: (r) => fmtDuration(durationSeconds(r)), num: true },
-];
+  ];
+}
 
 export function runsView(root: HTMLElement, { query }: RouteContext): () => void {
   const filters: RunFilters = {
@@ -95,6 +120,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   let metricCols: string[] = (query.get("cols") ?? localStorage.getItem(COLS_KEY) ?? DEFAULT_METRIC_COLS.join(","))
     .split(",").filter(Boolean);
   let runs: Run[] = [];
+  let jobs = new Map<number, Job>();
+  const fresh = new Set((query.get("new") ?? "").split(",").map(Number).filter(Boolean));
   let count = 0;
   const facets = { task: new Set<string>(), method: new Set<string>() };
   const selected = new Set(getSelection());
@@ -174,8 +201,20 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     compareBtn.textContent = ids.length ? `Compare (${ids.length})` : "Compare";
   };
 
+  const act = async (job: Job, action: "cancel" | "retry") => {
+    if (action === "cancel" && !confirm(`Cancel job ${job.id} (run #${job.run_id})? A running job checkpoints and stops.`)) return;
+    try {
+      await (action === "cancel" ? api.cancelJob(job.id) : api.retryJob(job.id));
+      error.hidden = true;
+    } catch (e) {
+      error.hidden = false;
+      error.textContent = `Could not ${action} job ${job.id}: ${(e as Error).message}`;
+    }
+    void load();
+  };
+
   const renderTable = () => {
-    const cols = [...baseCols(), ...metricCols.map(metricCol), ...tailCols];
+    const cols = [...baseCols(), ...metricCols.map(metricCol), ...tailCols(jobs, act)];
     const desc = sort.startsWith("-");
     const sortCol = cols.find((c) => c.id === sort.replace(/^-/, "")) ?? cols[0];
     const rows = [...runs].sort((a, b) => {
@@ -201,7 +240,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
         renderTable();
       },
     }, c.label)));
-    const body = rows.map((r) => h("tr", { dataset: { runId: String(r.id) }, class: selected.has(r.id) ? "selected" : "" },
+    const body = rows.map((r) => h("tr", { dataset: { runId: String(r.id), jobState: jobs.get(r.id)?.state ?? "" },
+      class: [selected.has(r.id) ? "selected" : "", fresh.has(r.id) ? "new" : ""].join(" ").trim() },
       h("td", null, h("input", { type: "checkbox", "aria-label": `select run ${r.id}`, checked: selected.has(r.id), onchange: (e: Event) => {
         (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
         updateCompare();
@@ -210,7 +250,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       cols.map((c) => h("td", { class: c.num ? "num" : "", dataset: { col: c.id } },
         c.cell ? c.cell(r) : c.num ? fmtNum(c.value(r) as number | undefined) : paramText(c.value(r))))));
     mount(table, h("thead", null, head), h("tbody", null, body.length ? body : h("tr", null,
-      h("td", { colspan: cols.length + 1, class: "muted empty" }, count === 0 && !hasFilters() ? "No runs yet. Start one with `anycost train …`." : "No runs match these filters."))));
+      h("td", { colspan: cols.length + 1, class: "muted empty" }, count === 0 && !hasFilters() ? ["No runs yet. ", h("a", { href: "/launch" }, "Launch one"), " or start one with `anycost train …`."] : "No runs match these filters."))));
     info.textContent = `${runs.length} of ${count} runs`;
   };
 
@@ -220,8 +260,13 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     ctrl?.abort();
     ctrl = new AbortController();
     try {
-      const page = await api.listRuns(filters, 1000, ctrl.signal);
+      // Jobs are optional: runs logged from outside have none, and an old server has no jobs API.
+      const [page, jobList] = await Promise.all([
+        api.listRuns(filters, 1000, ctrl.signal),
+        api.listJobs({}, ctrl.signal).catch((e: Error) => (e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] })),
+      ]);
       runs = page.data;
+      jobs = jobsByRun(jobList.data);
       count = page.count;
       error.hidden = true;
     } catch (e) {
@@ -255,10 +300,14 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   const close = subscribe("/api/stream", { metrics: refresh, status: refresh, artifact: refresh, reconnected: refresh });
   // Durations of running runs tick even without new data.
   const tick = setInterval(() => runs.some((r) => r.status === "running") && renderTable(), 5000);
+  // Queued jobs start and running ones move on without a stream event for every step: poll
+  // while any job is active.
+  const poll = setInterval(() => [...jobs.values()].some((j) => isActive(j.state)) && refresh(), 3000);
   return () => {
     close();
     refresh.cancel();
     clearInterval(tick);
+    clearInterval(poll);
     ctrl?.abort();
   };
 }

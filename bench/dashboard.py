@@ -1,0 +1,187 @@
+"""Dashboard speed in headless Chromium against a real `anycost serve` (SQLite in a tmp dir).
+
+Workload: 50 runs × 4 metrics × 10,000 points each (2M points), written through the REST API.
+
+  render_ms            time from navigation to every chart of Compare drawn with its data, for
+                       the 50 runs and the 4 metrics: what a user opens after "select all →
+                       Compare" (10 seeds of 5 methods, so Compare shows a seed band per method).
+                       Median of REPEATS fresh page loads; the first (cold server cache) is
+                       reported as render_cold_ms. render_run_ms is the same for one run's page.
+  live_latency_p95_ms  p95 over LIVE_POINTS points of the delay from the POST that stores a point
+                       of an open run page's metric to the chart drawing that step.
+
+The page is instrumented through the chart code's `window.__anycostDrawn(title, lastX, n)` hook
+(frontend/src/charts/timeseries.ts), called after every uPlot draw. Clocks: performance.now()
+for render (navigation start is 0), Date.now() vs time.time() for live (one machine, one clock).
+
+Run: `uv run python bench/dashboard.py` (needs `npm run build` in frontend/ and /usr/bin/chromium).
+Last line: JSON with render_ms and live_latency_p95_ms (targets: both < 1000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import orjson
+from ingest import start_anycost  # bench/ is on sys.path when this file runs as a script
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--no-first-run", "--disable-sync",
+]  # fmt: skip
+RUNS = 50
+METHODS = ["constrained", "constrained-global", "fixed-penalty", "clipped-penalty", "unconstrained"]
+KEYS = ["eval/reward", "eval/penalty", "critic/loss", "lagrange/lambda_mean"]
+POINTS = 10_000
+STRIDE = 10  # env steps between two points
+REPEATS = 3
+LIVE_POINTS = 40
+
+# Records every draw: [title, lastX, points, performance.now(), Date.now()].
+HOOK = """
+window.__draws = [];
+window.__anycostDrawn = (title, lastX, n) =>
+  window.__draws.push([title, lastX, n, performance.now(), Date.now()]);
+"""
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def seed(api: httpx.Client) -> list[int]:
+    """RUNS runs (METHODS × seeds), each with KEYS × POINTS points; the last one stays running."""
+    rng = np.random.default_rng(0)
+    steps = (np.arange(POINTS) * STRIDE).tolist()
+    now = time.time()
+    wall = (now - 3600 + np.arange(POINTS) * 0.36).tolist()
+    ids = []
+    for i in range(RUNS):
+        method, s = METHODS[i % len(METHODS)], i // len(METHODS)
+        cfg = {"task": "cartpole-swingup", "method": method, "seed": s, "steps": POINTS * STRIDE}
+        status = "running" if i == RUNS - 1 else "succeeded"
+        body = {"name": f"bench-{method}-s{s}", "task": cfg["task"], "method": method, "seed": s,
+                "config": cfg, "status": status}  # fmt: skip
+        run = api.post("/api/runs", json=body)
+        run.raise_for_status()
+        rid = run.json()["id"]
+        t = np.linspace(0, 1, POINTS)
+        series = {}
+        for k, key in enumerate(KEYS):
+            y = (1 - np.exp(-4 * t)) * (0.5 + 0.1 * k) + rng.normal(0, 0.05, POINTS)
+            series[key] = {"step": steps, "value": y.tolist(), "wall_time": wall}
+        res = api.post(
+            f"/api/runs/{rid}/metrics",
+            content=orjson.dumps(series),
+            headers={"Content-Type": "application/json"},
+        )
+        res.raise_for_status()
+        ids.append(rid)
+    return ids
+
+
+def render_time(page, url: str, charts: list[str]) -> float:
+    """ms from navigation start until every chart in `charts` has drawn with points."""
+    page.goto(url)
+    want = json.dumps(charts)
+    page.wait_for_function(
+        f"() => {{ const want = {want}; const got = new Set(window.__draws"
+        ".filter(d => d[2] > 0).map(d => d[0])); return want.every(t => got.has(t)); }",
+        timeout=30_000,
+    )
+    api_ms = page.evaluate(
+        "() => performance.getEntriesByType('resource').filter(e => e.name.includes('/api/'))"
+        ".map(e => [new URL(e.name).pathname, Math.round(e.startTime), Math.round(e.duration),"
+        " e.transferSize])"
+    )
+    log(f"  {url.split('?')[0].rsplit('/', 1)[-1]}: API requests [path, start, ms, bytes] {api_ms}")
+    return page.evaluate(
+        f"() => {{ const want = {want}; return Math.max(...want.map(t => "
+        "window.__draws.find(d => d[0] === t && d[2] > 0)[3])); }"
+    )
+
+
+def live_latencies(page, api: httpx.Client, url: str, run_id: int, key: str) -> list[float]:
+    page.goto(url)
+    page.wait_for_function(
+        f"() => window.__draws.some(d => d[0] === {json.dumps(key)} && d[2] > 0)", timeout=30_000
+    )
+    out = []
+    for i in range(LIVE_POINTS):
+        step = POINTS * STRIDE + (i + 1) * STRIDE
+        t0 = time.time() * 1000
+        res = api.post(
+            f"/api/runs/{run_id}/metrics",
+            json={key: {"step": [step], "value": [0.9], "wall_time": [time.time()]}},
+        )
+        res.raise_for_status()
+        seen = f"window.__draws.find(d => d[0] === {json.dumps(key)} && d[1] >= {step})"
+        page.wait_for_function(f"() => !!{seen}", timeout=10_000)
+        out.append(page.evaluate(f"() => {seen}[4]") - t0)
+        time.sleep(0.2)  # a trainer flushes about once a second; do not flood the stream
+    return out
+
+
+def main() -> int:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    from playwright.sync_api import sync_playwright
+
+    if not (REPO / "frontend" / "dist" / "index.html").is_file():
+        print("bench/dashboard.py: build the dashboard first (cd frontend && npm run build)", file=sys.stderr)  # fmt: skip
+        return 2
+    with tempfile.TemporaryDirectory(prefix="anycost-bench-dash-") as tmp:
+        data = Path(tmp) / "data"
+        data.mkdir()
+        server, url = start_anycost(data)
+        try:
+            with httpx.Client(base_url=url, timeout=120) as api:
+                t = time.monotonic()
+                ids = seed(api)
+                log(
+                    f"seeded {RUNS} runs × {len(KEYS)} × {POINTS} points in {time.monotonic() - t:.1f}s"
+                )
+                compare = f"{url}/compare?ids={','.join(map(str, ids))}&keys={','.join(KEYS)}"
+                run_page = f"{url}/runs/{ids[-1]}"
+                with sync_playwright() as p:
+                    browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+                    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+                    ctx.add_init_script(HOOK)
+                    page = ctx.new_page()
+                    renders = [render_time(page, compare, KEYS) for _ in range(REPEATS + 1)]
+                    log(f"compare render ms (first cold): {[round(r) for r in renders]}")
+                    run_renders = [render_time(page, run_page, KEYS) for _ in range(REPEATS)]
+                    log(f"run page render ms: {[round(r) for r in run_renders]}")
+                    lat = live_latencies(page, api, run_page, ids[-1], KEYS[0])
+                    browser.close()
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+    lat.sort()
+    p95 = lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))]
+    log(f"live latency ms: median {statistics.median(lat):.0f}, p95 {p95:.0f}, max {lat[-1]:.0f}")
+    result = {
+        "view": f"compare: {RUNS} runs x {len(KEYS)} charts (seed bands by method)",
+        "points_stored": RUNS * len(KEYS) * POINTS,
+        "render_ms": round(statistics.median(renders[1:]), 1),
+        "render_cold_ms": round(renders[0], 1),
+        "render_run_ms": round(statistics.median(run_renders), 1),
+        "live_latency_p50_ms": round(statistics.median(lat), 1),
+        "live_latency_p95_ms": round(p95, 1),
+        "live_samples": len(lat),
+    }
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
