@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from trainer.task_specs import TASK_SPECS, TaskSpec, get_spec
 
@@ -79,9 +79,9 @@ class TrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
 
     # --- what to train -------------------------------------------------------------------
-    task: str = "cartpole-swingup"
+    task: str = Field("cartpole-swingup", json_schema_extra={"enum": sorted(TASK_SPECS)})
     """task name, one of trainer.task_specs.TASK_SPECS"""
-    method: str = "constrained"
+    method: str = Field("constrained", json_schema_extra={"enum": list(METHODS)})
     """constrained | constrained-global | fixed-penalty | clipped-penalty | unconstrained | original"""
     bound: float | None = None
     """per-step reward lower bound r̄ (default: the task's); for velocity tasks the target speed"""
@@ -111,7 +111,7 @@ class TrainConfig(BaseModel):
     """env steps between train/learner metric points and progress lines"""
     actors: int = 1
     """1: act in-process; N > 1: N actor processes feeding the learner"""
-    device: str = "auto"
+    device: str = Field("auto", json_schema_extra={"enum": list(DEVICES)})
     """auto | cpu | cuda"""
     record_rollouts: bool = False
     """record evaluation rollouts for the viewers (handled by the rollout recorder)"""
