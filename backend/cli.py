@@ -43,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="train an agent: the arguments go to `python -m trainer` (anycost train --help)",
         add_help=False,
     )
+    sub.add_parser(
+        "view",
+        help="open a run in the viser viewer: the arguments go to `python -m trainer.viewer`",
+        add_help=False,
+    )
     jobs_cli.add_commands(sub)  # submit, sweep, worker: backend/jobs_cli.py
     return parser
 
@@ -106,9 +111,9 @@ def _port_problem(host: str, port: int) -> str | None:
         return e.strerror or str(e)
 
 
-def train(argv: Sequence[str]) -> NoReturn:
+def train(argv: Sequence[str], module: str = "trainer") -> NoReturn:
     python = sys.executable
-    os.execv(python, [python, "-m", "trainer", *argv])
+    os.execv(python, [python, "-m", module, *argv])
 
 
 def _first_line(e: BaseException) -> str:
@@ -126,6 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Everything after `train` belongs to the trainer's own parser, --help included.
     if argv[:1] == ["train"]:
         train(argv[1:])
+    if argv[:1] == ["view"]:
+        train(argv[1:], module="trainer.viewer")
     if argv[:1] and argv[0] in jobs_cli.COMMANDS:
         return jobs_cli.main(argv)
     args = build_parser().parse_args(argv)

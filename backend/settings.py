@@ -41,6 +41,8 @@ class Settings(BaseSettings):
     """messages buffered per SSE subscriber before a slow one is dropped (it reconnects)"""
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
     """largest metrics request body accepted, in bytes (413 beyond it)"""
+    max_viewers: int = Field(4, ge=1)
+    """viser viewers (backend/viewers.py) running at once; 429 beyond it (ANYCOST_MAX_VIEWERS)"""
 
     # -- jobs (backend/jobs) ------------------------------------------------------------------
     executor: Literal["local", "ray", "off"] = "local"

@@ -10,10 +10,12 @@ from backend.api.routes import (
     health,
     jobs,
     metrics,
+    rerun,
     runs,
     stream,
     sweeps,
     tasks,
+    viewers,
 )
 from backend.deps import require_write_token
 
@@ -25,11 +27,13 @@ for module in (
     export,
     runs,
     metrics,
+    rerun,
     events,
     artifacts,
     stream,
     jobs,
     sweeps,
     tasks,
+    viewers,
 ):
     api_router.include_router(module.router)

@@ -39,6 +39,7 @@ interface RunRecordings {
   heatmaps: Heatmap[];
   live_url: string | null;
   live_viewer_url: string | null;
+  pareto_viewer_url: string;
 }
 
 export interface RerunCard {
@@ -116,7 +117,9 @@ export function rerunCard(runId: number): RerunCard {
       rows.length
         ? h("div", { class: "kv-scroll" }, h("table", { class: "kv rerun-recordings" }, rows))
         : h("p", { class: "muted" }, "No recordings yet (train with --record-rollouts)."),
-      heatmapBlock(data.heatmaps));
+      heatmapBlock(data.heatmaps),
+      h("p", null, h("a", { class: "button", href: data.pareto_viewer_url, target: "_blank", rel: "noopener", dataset: { open: "pareto" } },
+        "Pareto plot of this experiment in Rerun")));
     if (embedded && !data.recordings.some((r) => r.viewer_url === embedded) && embedded !== data.live_viewer_url) showEmbed(null);
   };
 

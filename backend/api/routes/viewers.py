@@ -1,0 +1,88 @@
+"""Viewers: start a viser viewer for a run (replay or live), list them, stop one."""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.deps import StoreDep
+from backend.errors import field_error
+from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
+
+router = APIRouter(prefix="/viewers", tags=["viewers"])
+_manager_lock = threading.Lock()
+
+
+class ViewerCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    run_id: int = Field(ge=1)
+    mode: Literal["replay", "live"] = "live"
+    """replay: scrub a recorded rollout; live: run the policy with a target slider"""
+    rollout: str | None = Field(None, min_length=1, max_length=500)
+    """replay: artifact path or id of a rollout (default: the run's latest)"""
+
+
+class ViewerPublic(BaseModel):
+    id: int
+    run_id: int
+    mode: str
+    rollout: str | None
+    url: str
+    """the viser page (open it, or embed it in an iframe)"""
+    state_url: str
+    """the viewer's state as JSON"""
+    pid: int
+    started_at: str
+    ready: bool
+
+
+class ViewersPublic(BaseModel):
+    data: list[ViewerPublic]
+    count: int
+
+
+def get_viewers(request: Request) -> ViewerManager:
+    """One manager per app, made on first use (the app's lifespan does not know viewers)."""
+    state = request.app.state
+    with _manager_lock:
+        if getattr(state, "viewers", None) is None:
+            state.viewers = ViewerManager(state.settings)
+        return state.viewers
+
+
+ViewersDep = Annotated[ViewerManager, Depends(get_viewers)]
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def start_viewer(body: ViewerCreate, store: StoreDep, viewers: ViewersDep) -> ViewerPublic:
+    """Start a viewer on a free loopback port; returns once it serves (404: unknown run)."""
+    store.get_run(body.run_id)  # NotFound → 404
+    try:
+        viewer = viewers.start(body.run_id, body.mode, body.rollout)
+    except TooManyViewers as e:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(e)) from None
+    except ViewerFailed as e:
+        field = "rollout" if "rollout" in str(e) else "run_id"
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT, field_error(["body", field], str(e))
+        ) from None
+    return ViewerPublic(**viewer.public())
+
+
+@router.get("")
+def list_viewers(viewers: ViewersDep) -> ViewersPublic:
+    """The viewers running now."""
+    data = [ViewerPublic(**v.public()) for v in viewers.list()]
+    return ViewersPublic(data=data, count=len(data))
+
+
+@router.delete("/{viewer_id}", status_code=status.HTTP_204_NO_CONTENT)
+def stop_viewer(viewer_id: int, viewers: ViewersDep) -> Response:
+    """Stop a viewer (SIGTERM, then SIGKILL after 5 s)."""
+    if not viewers.stop(viewer_id):
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"viewer {viewer_id} not found")
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
