@@ -31,7 +31,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
-from ingest import start_anycost  # bench/ is on sys.path when this file runs as a script
+
+from backend.devserver import ServerProcess
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
@@ -142,7 +143,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="anycost-bench-dash-") as tmp:
         data = Path(tmp) / "data"
         data.mkdir()
-        server, url = start_anycost(data)
+        server = ServerProcess.start(data, log=Path(tmp) / "anycost-server.log")
+        url = server.url
         try:
             with httpx.Client(base_url=url, timeout=120) as api:
                 t = time.monotonic()
@@ -164,8 +166,7 @@ def main() -> int:
                     lat = live_latencies(page, api, run_page, ids[-1], KEYS[0])
                     browser.close()
         finally:
-            server.terminate()
-            server.wait(timeout=30)
+            server.stop(grace=30)
     lat.sort()
     p95 = lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))]
     log(f"live latency ms: median {statistics.median(lat):.0f}, p95 {p95:.0f}, max {lat[-1]:.0f}")

@@ -27,9 +27,7 @@ import argparse
 import json
 import os
 import random
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -41,11 +39,10 @@ import mlflow_peer  # bench/ is on sys.path when this file runs as a script
 import numpy as np
 import orjson
 
+from backend.devserver import ServerProcess, free_port
 from storage import MAX_BATCH_POINTS, Store
 from storage.migrate import upgrade
 from storage.tracker import Tracker
-
-REPO = Path(__file__).resolve().parents[1]
 
 KEYS = 10  # a batch is KEYS keys x batch/KEYS steps, like a trainer logging 10 metrics per step
 READ_POINTS = 1_000_000
@@ -77,45 +74,6 @@ VOLUMES = {
 
 def log(msg: str) -> None:
     print(msg, flush=True)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_anycost(data_dir: Path) -> tuple[subprocess.Popen, str]:
-    port = free_port()
-    cmd = [
-        sys.executable,
-        "-m",
-        "backend.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--data-dir",
-        str(data_dir),
-    ]
-    env = {
-        k: v
-        for k, v in os.environ.items()
-        if k not in ("ANYCOST_DATABASE_URL", "ANYCOST_API_TOKEN")
-    }
-    with open(data_dir.parent / "anycost-server.log", "w") as out:
-        proc = subprocess.Popen(cmd, cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError("anycost serve exited; see anycost-server.log")
-        try:
-            if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
-                return proc, url
-        except httpx.TransportError:
-            time.sleep(0.1)
-    proc.kill()
-    raise RuntimeError("anycost serve did not answer /api/health")
 
 
 def columns(step0: int, batch: int, rng: random.Random, now: float) -> dict:
@@ -253,7 +211,8 @@ def main() -> int:
         work = Path(tmp)
         data = work / "server-data"
         data.mkdir()
-        server, url = start_anycost(data)
+        server = ServerProcess.start(data, log=work / "anycost-server.log")
+        url = server.url
         try:
             for batch in (1000, 10_000):
                 r = bench_http(url, batch, vol["http"])
@@ -291,8 +250,7 @@ def main() -> int:
             out["read_1m_to_1k_cold_ms"], out["read_1m_to_1k_ms"] = round(cold, 1), round(warm, 1)
             log(f"GET 1M -> {n} points: cold {cold:.1f} ms, warm median {warm:.1f} ms")
         finally:
-            server.terminate()
-            server.wait(timeout=15)
+            server.stop()
         t_anycost = time.monotonic() - t_start
 
         if not args.no_mlflow:

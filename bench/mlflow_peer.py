@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import httpx
+from backend.devserver import wait_healthy
 
 HERE = Path(__file__).resolve().parent
 VENV = HERE / ".peers" / "mlflow-venv"
@@ -79,7 +79,7 @@ def start(workdir: Path, port: int, log) -> MlflowServer:  # noqa: ANN001
     t0 = time.monotonic()
     proc = _spawn(db, workdir, port)
     url = f"http://127.0.0.1:{port}"
-    _wait_healthy(url, proc, workdir / "mlflow-server.log", timeout=180)
+    wait_healthy(f"{url}/health", proc, workdir / "mlflow-server.log", timeout=180)
     startup = time.monotonic() - t0
     if not TEMPLATE_DB.exists():  # keep the freshly migrated, still empty database for next time
         shutil.copyfile(db, TEMPLATE_DB)
@@ -114,20 +114,6 @@ def _spawn(db: Path, workdir: Path, port: int) -> subprocess.Popen:
         return subprocess.Popen(
             cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )
-
-
-def _wait_healthy(url: str, proc: subprocess.Popen, log: Path, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"mlflow server exited: {log.read_text()[-2000:]}")
-        try:
-            if httpx.get(f"{url}/health", timeout=1).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.2)
-    raise RuntimeError(f"mlflow server did not answer /health: {log.read_text()[-2000:]}")
 
 
 def ingest(

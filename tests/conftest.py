@@ -9,23 +9,17 @@ migrates it once, empties its tables before each test, and drops it at the end.
 from __future__ import annotations
 
 import os
-import socket
-import subprocess
-import sys
-import time
 import uuid
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
-import httpx
 import pytest
 from sqlalchemy.engine import make_url
 
+from backend.devserver import ServerProcess
 from storage import Store
 from storage.migrate import upgrade
 
-REPO = Path(__file__).resolve().parents[1]
 PG_ENV = "ANYCOST_TEST_POSTGRES_URL"
 PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@127.0.0.1:5432/test)"
 
@@ -147,71 +141,6 @@ def make_run(store: Store) -> Callable[..., int]:
 # ---- a real `anycost serve` in a subprocess ------------------------------------------------------
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@dataclass
-class ServerProcess:
-    """One `anycost serve` process (SQLite under `data_dir`), its URL and its log file."""
-
-    process: subprocess.Popen
-    port: int
-    data_dir: Path
-    log: Path
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    @property
-    def database_url(self) -> str:
-        return f"sqlite:///{self.data_dir / 'anycost.db'}"
-
-    def stop(self) -> None:
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-
-
-def _launch(port: int, data_dir: Path, log: Path, timeout: float = 60) -> ServerProcess:
-    cmd = [
-        sys.executable,
-        "-m",
-        "backend.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--data-dir",
-        str(data_dir),
-    ]
-    env = {
-        k: v
-        for k, v in os.environ.items()
-        if k not in ("ANYCOST_DATABASE_URL", "ANYCOST_API_TOKEN")
-    }
-    with open(log, "a") as out:  # a file, not a pipe: the access log would fill an unread pipe
-        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
-    server = ServerProcess(proc, port, data_dir, log)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"server exited with {proc.returncode}:\n{log.read_text()[-3000:]}")
-        try:
-            if httpx.get(f"{server.url}/api/health", timeout=1).status_code == 200:
-                return server
-        except httpx.TransportError:
-            time.sleep(0.1)
-    server.stop()
-    raise RuntimeError(f"server did not answer /api/health:\n{log.read_text()[-3000:]}")
-
-
 @pytest.fixture
 def start_server(tmp_path: Path) -> Iterator[Callable[..., ServerProcess]]:
     """Factory: `start_server(port=None, data_dir=None)` launches `anycost serve` and waits for
@@ -219,8 +148,8 @@ def start_server(tmp_path: Path) -> Iterator[Callable[..., ServerProcess]]:
     started: list[ServerProcess] = []
 
     def start(port: int | None = None, data_dir: Path | None = None) -> ServerProcess:
-        server = _launch(
-            port or free_port(), data_dir or tmp_path / "server-data", tmp_path / "server.log"
+        server = ServerProcess.start(
+            data_dir or tmp_path / "server-data", port=port, log=tmp_path / "server.log"
         )
         started.append(server)
         return server

@@ -9,12 +9,16 @@ for each target of a grid over the training range (Table III), plus the mean ove
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trainer.actor import ActingPolicy
 from trainer.config import TrainConfig
 from trainer.tasks import TaskEnv
+
+if TYPE_CHECKING:
+    from trainer.recording.rollout import EpisodeRecorder
 
 PROTOCOLS = {"sampled": True, "mean": False}
 """Key segment → whether actions are sampled (the paper's protocol) or the policy mean."""
@@ -26,16 +30,25 @@ def run_episode(
     sample: bool,
     target: float | None = None,
     max_steps: int | None = None,
+    observer: EpisodeRecorder | None = None,
 ) -> dict[str, float]:
-    """One episode; per-step averages over the full episode and over its last half."""
+    """One episode; per-step averages over the full episode and over its last half.
+
+    An ``observer`` (trainer.recording) sees the state after the reset and after every step.
+    """
     step = env.reset()
     if target is not None:
         env.set_goal(target)
+    if observer is not None:
+        observer.start(env, step)
     rewards, penalties, overshoot = [], [], []
     skip = math.ceil(0.1 / env.spec.control_timestep - 1e-9)  # first 100 ms left out
     while not step.last and (max_steps is None or len(rewards) < max_steps):
         action, _ = policy.act(step.obs, env.goal, sample=sample)
-        step = env.step(policy.to_env(action))
+        env_action = policy.to_env(action)
+        step = env.step(env_action)
+        if observer is not None:
+            observer.record(env, action, env_action, step)
         rewards.append(step.info.get("task_reward", step.reward))
         penalties.append(float(step.costs.sum()))
         if env.spec.velocity_task and len(rewards) > skip:
@@ -64,17 +77,25 @@ def eval_targets(cfg: TrainConfig) -> list[float | None]:
     return [float(z) for z in np.linspace(lo, hi, cfg.eval_grid)]
 
 
-def evaluate(env: TaskEnv, policy: ActingPolicy, cfg: TrainConfig) -> dict[str, float]:
-    """``cfg.eval_episodes`` episodes per protocol (and per target); namespaced ``eval/`` keys."""
+def evaluate(
+    env: TaskEnv,
+    policy: ActingPolicy,
+    cfg: TrainConfig,
+    observer: EpisodeRecorder | None = None,
+) -> dict[str, float]:
+    """``cfg.eval_episodes`` episodes per protocol (and per target); namespaced ``eval/`` keys.
+
+    ``observer`` records the first episode of the paper's protocol (sampled actions).
+    """
     metrics: dict[str, float] = {}
     targets = eval_targets(cfg)
     for proto, sample in PROTOCOLS.items():
         per_target = []
         for z in targets:
-            runs = [
-                run_episode(env, policy, sample, z, cfg.eval_max_steps)
-                for _ in range(cfg.eval_episodes)
-            ]
+            runs = []
+            for _ in range(cfg.eval_episodes):
+                runs.append(run_episode(env, policy, sample, z, cfg.eval_max_steps, observer))
+                observer = None  # only the first episode is recorded
             avg = _average(runs)
             per_target.append(avg)
             if z is not None:

@@ -25,6 +25,7 @@ from trainer.config import TrainConfig
 from trainer.evaluate import evaluate
 from trainer.learner import METRICS_EVERY, Learner
 from trainer.methods import get_method
+from trainer.recording import create_recorder
 from trainer.replay import SequenceReplay, Transitions
 
 
@@ -89,6 +90,7 @@ class Trainer:
         self._stop = False
         self._means = _Mean()
         self._episodes: list[dict[str, float]] = []
+        self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
 
     # --- public -------------------------------------------------------------------------------
     def resume(self) -> bool:
@@ -139,6 +141,8 @@ class Trainer:
             self._evaluate()
         if self._means.n or self._episodes:  # what the last interval left unlogged
             self._log_interval()
+        if self.recorder:
+            self.recorder.close()
         self.checkpoint()
         self.tracker.set_status(status)
         self._print(f"{status} at step {self.env_steps}")
@@ -233,6 +237,8 @@ class Trainer:
             metrics["env/episodes"] = float(len(self._episodes))
             self._episodes = []
         self.tracker.log_metrics(metrics, step=self.env_steps)
+        if self.recorder:
+            self.recorder.log_metrics(metrics, self.env_steps, self.learner.updates)
         left = self.cfg.steps - self.env_steps
         eta = _fmt_time(left / sps) if sps > 0 else "?"
         ev = (
@@ -249,9 +255,13 @@ class Trainer:
 
     def _evaluate(self) -> None:
         self.eval_policy.load(self.learner.policy_weights())
-        metrics = evaluate(self.eval_env, self.eval_policy, self.cfg)
+        observer = self.recorder.observer() if self.recorder else None
+        metrics = evaluate(self.eval_env, self.eval_policy, self.cfg, observer)
         self.last_eval = metrics
         self.tracker.log_metrics(metrics, step=self.env_steps)
+        if self.recorder:
+            self.recorder.after_evaluation(self.env_steps, self.learner.updates)
+            self.recorder.log_metrics(metrics, self.env_steps, self.learner.updates)
         self.tracker.log_event("eval", metrics, step=self.env_steps)
 
     def _on_signal(self, signum: int, frame: Any) -> None:

@@ -7,104 +7,15 @@ in test-artifacts/ (git-ignored).
 
 from __future__ import annotations
 
-import contextlib
-import os
-import shutil
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import pytest
 
 # tests/ has no __init__.py: pytest puts this folder on sys.path (rootdir-relative imports).
-from dashboard_seed import SeededRun, seed_all
-
-REPO = Path(__file__).resolve().parents[2]
-DIST = REPO / "frontend" / "dist"
-ARTIFACTS = REPO / "test-artifacts"
-CHROMIUM = os.environ.get("ANYCOST_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--disable-sync",
-]
-
-
-@dataclass
-class Dashboard:
-    url: str
-    api: httpx.Client
-    runs: list[SeededRun]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _ensure_built() -> None:
-    """The tests drive the built dashboard; build it when it is missing and npm is at hand."""
-    if (DIST / "index.html").is_file():
-        return
-    npm = shutil.which("npm")
-    if npm is None:
-        pytest.skip("frontend/dist is not built and npm is missing (make frontend)")
-    front = REPO / "frontend"
-    if not (front / "node_modules").is_dir():
-        subprocess.run([npm, "ci", "--no-audit", "--no-fund"], cwd=front, check=True)
-    subprocess.run([npm, "run", "build"], cwd=front, check=True)
-
-
-@contextlib.contextmanager
-def serve(data: Path) -> Iterator[str]:
-    """A real `anycost serve` (local job executor) over `data` on a free port; yields its URL."""
-    _ensure_built()
-    data.mkdir(parents=True, exist_ok=True)
-    port = _free_port()
-    log = data.parent / f"server-{port}.log"
-    cmd = [
-        sys.executable,
-        "-m",
-        "backend.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--data-dir",
-        str(data),
-    ]
-    with open(log, "w") as out:
-        proc = subprocess.Popen(cmd, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 30
-        while True:
-            if proc.poll() is not None:
-                raise RuntimeError(f"anycost serve exited: {log.read_text()}")
-            try:
-                if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"anycost serve did not start: {log.read_text()}")
-            time.sleep(0.1)
-        yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+from dashboard_seed import seed_all
+from dashhelpers import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, Dashboard, serve  # noqa: F401
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import Dashboard
+from dashhelpers import Dashboard
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-from conftest import serve
+from dashhelpers import serve
 
 pytestmark = pytest.mark.timeout(120)
 

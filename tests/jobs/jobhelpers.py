@@ -3,10 +3,6 @@ real trainer processes on a migrated SQLite store in a tmp dir, and waiting help
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -16,6 +12,7 @@ from typing import Any
 import httpx
 from fastapi.testclient import TestClient
 
+from backend.devserver import ServerProcess
 from backend.settings import Settings
 from storage import migrate
 
@@ -104,50 +101,20 @@ def wait_step(client: TestClient | httpx.Client, job_id: int, step: int, timeout
     )
 
 
-@dataclass
-class Server:
+@dataclass  # re-generated __init__ so that __post_init__ runs
+class Server(ServerProcess):
     """An `anycost serve` subprocess on a free loopback port; `client` speaks to it (the same
     interface as a TestClient, so the helpers above work on both)."""
-
-    url: str
-    process: subprocess.Popen
-    log: Path
 
     def __post_init__(self) -> None:
         self.client = httpx.Client(base_url=self.url, timeout=30)
 
-    def stop(self) -> None:
+    def stop(self, grace: float = 40) -> None:
+        # 40 s: the server's own shutdown first SIGTERMs its trainers and waits for them
         self.client.close()
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=40)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
+        super().stop(grace)
 
 
 def start_server(data_dir: Path, env: dict[str, str], timeout: float = 60) -> Server:
     """Start `anycost serve` with `env` added; returns once /api/health answers."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    data_dir.mkdir(parents=True, exist_ok=True)
-    log = data_dir.parent / f"serve-{port}.log"
-    cmd = [sys.executable, "-m", "backend.cli", "serve", "--port", str(port), "--data-dir", str(data_dir)]  # fmt: skip
-    with open(log, "w") as out:
-        proc = subprocess.Popen(
-            cmd, cwd=REPO, env={**os.environ, **env}, stdout=out, stderr=subprocess.STDOUT
-        )
-    server = Server(f"http://127.0.0.1:{port}", proc, log)
-
-    def healthy() -> bool:
-        if proc.poll() is not None:
-            raise AssertionError(f"anycost serve exited: {log.read_text()}")
-        try:
-            return httpx.get(server.url + "/api/health", timeout=1).status_code == 200
-        except httpx.TransportError:
-            return False
-
-    wait_for(healthy, timeout, "anycost serve to answer /api/health", every=0.2)
-    return server
+    return Server.start(data_dir, env=env, timeout=timeout)

@@ -1,0 +1,27 @@
+"""Rerun recordings of a run: evaluation rollouts, λ(s) heatmaps, training series, Pareto plots.
+
+    scene.py      MuJoCo geoms → Rerun archetypes (every geom type), body poses per step
+    rollout.py    one evaluation episode → .rrd (scene, series) and .npz (states, for viser)
+    probe.py      the critic's Q_r, Q_c and λ' along an episode and over a heatmap grid
+    heatmap.py    λ(s) grids over the task's two heatmap dimensions, colour-mapped PNGs
+    blueprint.py  default layouts of the rollout and training recordings
+    recorder.py   what the training loop calls (off unless ``record_rollouts``)
+    pareto.py     sweep-level (penalty, reward) plot, one point per run and evaluation
+
+This package's ``__init__`` imports nothing at import time, so torch-free modules (scene,
+heatmap, blueprint, pareto) can be imported without torch, e.g. by the backend, and a trainer
+that does not record never imports rerun (which takes seconds on a busy machine).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def create_recorder(cfg: Any, tracker: Any, learner: Any) -> Any:
+    """The run's ``recorder.Recorder`` when ``cfg.record_rollouts`` is on, else None."""
+    if not cfg.record_rollouts:
+        return None
+    from trainer.recording.recorder import Recorder
+
+    return Recorder.create(cfg, tracker, learner)
