@@ -115,6 +115,8 @@ class TrainConfig(BaseModel):
     """auto | cpu | cuda"""
     record_rollouts: bool = False
     """record evaluation rollouts for the viewers (handled by the rollout recorder)"""
+    rerun_live: bool = False
+    """stream the training recording live to a Rerun gRPC endpoint on 127.0.0.1 (URL on the run page)"""
 
     # --- networks (Table IV) -------------------------------------------------------------
     policy_hidden: tuple[int, ...] = (100, 100)

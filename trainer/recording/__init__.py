@@ -19,8 +19,8 @@ from typing import Any
 
 
 def create_recorder(cfg: Any, tracker: Any, learner: Any) -> Any:
-    """The run's ``recorder.Recorder`` when ``cfg.record_rollouts`` is on, else None."""
-    if not cfg.record_rollouts:
+    """The run's ``recorder.Recorder`` when recording or live streaming is on, else None."""
+    if not (cfg.record_rollouts or getattr(cfg, "rerun_live", False)):
         return None
     from trainer.recording.recorder import Recorder
 

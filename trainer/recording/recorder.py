@@ -13,7 +13,7 @@ Artifacts (kinds): "rerun-rollout" rerun/rollout_step_<N>.rrd, "rollout-states"
 rerun/rollout_step_<N>.npz, "lambda-heatmap" heatmaps/lambda_step_<N>.png, "rerun-training"
 rerun/training.rrd (re-registered after each evaluation, so it can be opened while the run goes).
 
-Live streaming is opt-in per job: a config field ``rerun_live`` (when the config has one) or
+Live streaming is opt-in per job: the config field ``rerun_live`` or
 ANYCOST_RERUN_LIVE=1 (or a port number). The training recording then also serves a gRPC proxy
 on 127.0.0.1, rollouts are streamed into it as they are recorded, and an event "rerun-live"
 with the URL is logged for the run page. ``seconds`` totals the time spent recording.
