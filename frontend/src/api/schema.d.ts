@@ -212,6 +212,127 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/rerun/experiments/{experiment_id}/pareto.rrd": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Experiment Pareto
+         * @description Reward/penalty Pareto recording over an experiment's runs.
+         */
+        get: operations["experiment_pareto_api_rerun_experiments__experiment_id__pareto_rrd_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rerun/runs/{run_id}/recordings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Run Recordings
+         * @description A run's Rerun recordings (rollouts by evaluation step, then the training recording),
+         *     λ heatmap images, and the live stream's URL while the run is running.
+         */
+        get: operations["run_recordings_api_rerun_runs__run_id__recordings_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rerun/runs/{run_id}/rrd/{path}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Run Rrd
+         * @description One of the run's .rrd files (400 if the path leaves the run's directory).
+         */
+        get: operations["run_rrd_api_rerun_runs__run_id__rrd__path__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rerun/sweeps/{sweep_id}/pareto.rrd": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Sweep Pareto
+         * @description Reward/penalty Pareto recording over a sweep's runs (tagged sweep:<id>).
+         */
+        get: operations["sweep_pareto_api_rerun_sweeps__sweep_id__pareto_rrd_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rerun/viewer/": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Rerun Viewer Index
+         * @description The Rerun web viewer of the installed rerun-sdk (same version as the recordings).
+         */
+        get: operations["rerun_viewer_index_api_rerun_viewer__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rerun/viewer/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Rerun Viewer Asset
+         * @description One file of the viewer (script, wasm, icons).
+         */
+        get: operations["rerun_viewer_asset_api_rerun_viewer__name__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs": {
         parameters: {
             query?: never;
@@ -624,6 +745,50 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/viewers": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Viewers
+         * @description The viewers running now.
+         */
+        get: operations["list_viewers_api_viewers_get"];
+        put?: never;
+        /**
+         * Start Viewer
+         * @description Start a viewer on a free loopback port; returns once it serves (404: unknown run).
+         */
+        post: operations["start_viewer_api_viewers_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/viewers/{viewer_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Stop Viewer
+         * @description Stop a viewer (SIGTERM, then SIGKILL after 5 s).
+         */
+        delete: operations["stop_viewer_api_viewers__viewer_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -754,6 +919,19 @@ export interface components {
             status: "ok";
             /** Version */
             version: string;
+        };
+        /** HeatmapPublic */
+        HeatmapPublic: {
+            /** Metadata */
+            metadata: {
+                [key: string]: unknown;
+            };
+            /** Path */
+            path: string;
+            /** Step */
+            step: number | null;
+            /** Url */
+            url: string;
         };
         /** JobCreate */
         JobCreate: {
@@ -917,6 +1095,23 @@ export interface components {
             /** Steps Total */
             steps_total: number;
         };
+        /** RecordingPublic */
+        RecordingPublic: {
+            /** Kind */
+            kind: string;
+            /** Metadata */
+            metadata: {
+                [key: string]: unknown;
+            };
+            /** Path */
+            path: string;
+            /** Step */
+            step: number | null;
+            /** Url */
+            url: string;
+            /** Viewer Url */
+            viewer_url: string;
+        };
         /** RunCreate */
         RunCreate: {
             /** Config */
@@ -1024,6 +1219,23 @@ export interface components {
             task: string | null;
             /** Updated At */
             updated_at: string;
+        };
+        /** RunRecordings */
+        RunRecordings: {
+            /** Heatmaps */
+            heatmaps: components["schemas"]["HeatmapPublic"][];
+            /** Live Url */
+            live_url: string | null;
+            /** Live Viewer Url */
+            live_viewer_url: string | null;
+            /** Pareto Viewer Url */
+            pareto_viewer_url: string;
+            /** Recordings */
+            recordings: components["schemas"]["RecordingPublic"][];
+            /** Run Id */
+            run_id: number;
+            /** Viewer */
+            viewer: string;
         };
         /** RunSeriesPublic */
         RunSeriesPublic: {
@@ -1158,6 +1370,47 @@ export interface components {
             msg: string;
             /** Error Type */
             type: string;
+        };
+        /** ViewerCreate */
+        ViewerCreate: {
+            /**
+             * Mode
+             * @default live
+             * @enum {string}
+             */
+            mode: "replay" | "live";
+            /** Rollout */
+            rollout?: string | null;
+            /** Run Id */
+            run_id: number;
+        };
+        /** ViewerPublic */
+        ViewerPublic: {
+            /** Id */
+            id: number;
+            /** Mode */
+            mode: string;
+            /** Pid */
+            pid: number;
+            /** Ready */
+            ready: boolean;
+            /** Rollout */
+            rollout: string | null;
+            /** Run Id */
+            run_id: number;
+            /** Started At */
+            started_at: string;
+            /** State Url */
+            state_url: string;
+            /** Url */
+            url: string;
+        };
+        /** ViewersPublic */
+        ViewersPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["ViewerPublic"][];
         };
     };
     responses: never;
@@ -1520,6 +1773,172 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["MultiRunSeriesPublic"];
                 };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    experiment_pareto_api_rerun_experiments__experiment_id__pareto_rrd_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                experiment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    run_recordings_api_rerun_runs__run_id__recordings_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RunRecordings"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    run_rrd_api_rerun_runs__run_id__rrd__path__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+                path: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    sweep_pareto_api_rerun_sweeps__sweep_id__pareto_rrd_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                sweep_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    rerun_viewer_index_api_rerun_viewer__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    rerun_viewer_asset_api_rerun_viewer__name__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -2402,6 +2821,88 @@ export interface operations {
                     "application/json": {
                         [key: string]: unknown;
                     };
+                };
+            };
+        };
+    };
+    list_viewers_api_viewers_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewersPublic"];
+                };
+            };
+        };
+    };
+    start_viewer_api_viewers_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ViewerCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewerPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    stop_viewer_api_viewers__viewer_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                viewer_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
