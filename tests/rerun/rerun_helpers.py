@@ -4,7 +4,6 @@ conftest.py, so tests import from here rather than from "conftest")."""
 from __future__ import annotations
 
 import io
-import os
 import socket
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -12,17 +11,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
+from chromium import CHROMIUM, CHROMIUM_ARGS
 
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
 from trainer.loop import Trainer
 
 REPO = Path(__file__).resolve().parents[2]
-CHROMIUM = os.environ.get("ANYCOST_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--no-first-run", "--disable-sync",
-]  # fmt: skip
 
 # Small networks and short evaluation episodes (as in tests/trainer/test_smoke.py): two
 # evaluations during training and one at the end, each recorded.

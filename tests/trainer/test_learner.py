@@ -25,7 +25,7 @@ from trainer.replay import SequenceReplay
 
 CFG = dict(
     task="cartpole-swingup", policy_hidden=(32, 32), critic_hidden=(32, 32), batch_size=8,
-    seq_len=3, num_samples=6, device="cpu",
+    seq_len=3, num_samples=6, device="cpu", retrace=True, cost_loss_weight=1.0,
 )  # fmt: skip
 
 
@@ -137,7 +137,9 @@ def test_learner_step_equals_the_plain_update():
     assert metrics["learner/updates"] == steps
     moved = 0
     for name, value in _state(fast).items():
-        torch.testing.assert_close(value, _state(plain)[name], rtol=1e-5, atol=1e-6, msg=name)
+        # atol 1e-5: float32 sums differ in the last bits with the thread count; every value
+        # here moves by ≥ 1e-3 per update, so a real difference still shows
+        torch.testing.assert_close(value, _state(plain)[name], rtol=1e-5, atol=1e-5, msg=name)
         moved += int(not torch.equal(value, before[name]))
     assert moved > 20  # the comparison is not between untouched networks
 

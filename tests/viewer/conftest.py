@@ -4,7 +4,6 @@ rollout in a real SQLite store, viewer processes on free loopback ports, headles
 from __future__ import annotations
 
 import io
-import os
 import subprocess
 import time
 from collections.abc import Callable, Iterator
@@ -16,11 +15,6 @@ import pytest
 from viewer_helpers import viewer_command
 
 REPO = Path(__file__).resolve().parents[2]
-CHROMIUM = os.environ.get("ANYCOST_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--no-first-run", "--disable-sync",
-]  # fmt: skip
 # Small networks so training takes seconds; evaluations every 150 steps give two Pareto points.
 FAST = dict(
     steps=300, learning_starts=150, eval_every=150, eval_episodes=1, eval_max_steps=30,
@@ -114,18 +108,6 @@ def start_viewer_at(tmp_path: Path) -> Iterator[Callable[..., tuple[RunningViewe
 def start_viewer(viewer_data: ViewerData, start_viewer_at) -> Callable[..., RunningViewer]:
     """Factory: a viewer process on the session's cheetah run store."""
     return lambda *args: start_viewer_at(viewer_data.data_dir, *args)[0]
-
-
-@pytest.fixture(scope="session")
-def browser() -> Iterator[object]:
-    from playwright.sync_api import sync_playwright
-
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture
