@@ -59,11 +59,21 @@ CPU_DEPARTURES: dict[str, str] = {
     "far fewer updates per wall-clock hour, and 1e-5 barely moves the policy in 300k steps",
     "actors": "1 instead of Table IV's 32/100 actors: the machine has 2 cores",
     "epsilon_mean": "5e-2 on cartpole (probe notes: larger mean steps learn faster on one actor)",
+    "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
+    "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "
+    "targets to 1–2 steps",
 }
 """Preset values that depart from Table IV so runs fit this machine, and why."""
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "cartpole-swingup": {**_TABLE_IV_CARTPOLE, "policy_lr": 3e-4, "epsilon_mean": 5e-2},
+    "cartpole-swingup": {
+        **_TABLE_IV_CARTPOLE,
+        "policy_lr": 3e-4,
+        "epsilon_mean": 5e-2,
+        "retrace": False,
+        "epsilon_penalty": 1e-2,
+        "cost_loss_weight": 1e-2,
+    },
     "humanoid-stand": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
     "humanoid-walk": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
     "cheetah-velocity": {**_TABLE_IV_MINITAUR, "policy_lr": 3e-4},
@@ -146,7 +156,7 @@ class TrainConfig(BaseModel):
     epsilon_cov: float = 1e-5
     """M-step KL bound on the covariance ε_Σ"""
     epsilon_penalty: float = 1e-3
-    """E-step KL bound of the out-of-bounds action penalty (MO-MPO style)"""
+    """E-step KL bound of the out-of-bounds action penalty (MO-MPO style; 1e-2 on cartpole)"""
     lambda_epsilon: float = 1e-3
     """ε of the λ' clamp: (exp(λ'_max) + 1)⁻¹ = ε"""
     lambda_min: float = -5.0
@@ -161,8 +171,13 @@ class TrainConfig(BaseModel):
     """Retrace sequence length (targets bootstrap after this many steps)"""
     num_samples: int = 20
     """actions sampled per state for the E-step and the Retrace expectation"""
+    retrace: bool = True
+    """Retrace traces (Eq. 7); off: c_k = 1, the uncorrected n-step return of each sequence"""
     retrace_lambda: float = 1.0
     """trace coefficient: c_k = retrace_lambda · min(1, π/b) (Eq. 7 has 1)"""
+    cost_loss_weight: float = 1.0
+    """weight of the cost heads' squared error in the critic loss (cartpole: 1e-2, because its
+    Q_c in N reaches ~1000 against Q_r ≤ 100 and its error otherwise drives the shared torso)"""
     replay_size: int = 1_000_000
     """replay capacity in transitions"""
     learning_starts: int = 1_000
@@ -219,6 +234,7 @@ class TrainConfig(BaseModel):
     @field_validator(
         "gamma", "policy_lr", "critic_lr", "dual_lr", "epsilon", "epsilon_mean", "epsilon_cov",
         "epsilon_penalty", "lambda_epsilon", "init_std", "max_std", "grad_clip",
+        "cost_loss_weight",
     )  # fmt: skip
     @classmethod
     def _positive_float(cls, v: float) -> float:

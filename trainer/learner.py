@@ -71,6 +71,7 @@ class Learner:
         self._critic_params = list(self.critic.parameters())
         self._policy_params = list(self.policy.parameters())
         self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
+        self._head_weights = torch.tensor([1.0] + [cfg.cost_loss_weight] * n_costs, device=device)
 
     # --- helpers ------------------------------------------------------------------------------
     def _batch(self) -> dict[str, torch.Tensor]:
@@ -121,17 +122,19 @@ class Learner:
             v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
             log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
             traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)  # min(1, π/b)
+            # Without Retrace every trace is 1: the uncorrected n-step return (see config).
+            used = traces if cfg.retrace else torch.ones_like(traces)
             reward = method.transform_reward(b["reward"], r_bar)
             rewards = torch.cat([reward.unsqueeze(-1), b["costs"]], -1)  # heads: r, c_1..c_K
             discounts = (cfg.gamma * b["discount"]).unsqueeze(-1)
             targets = losses.retrace_targets(  # Eq. 7
-                rewards, discounts.expand_as(rewards), v_ext[1:], q_target, traces.unsqueeze(-1)
+                rewards, discounts.expand_as(rewards), v_ext[1:], q_target, used.unsqueeze(-1)
             )
 
         # Critic loss (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
         feat = self.critic.state_features(x)
         q = self.critic.q_from_features(feat, b["action"])
-        loss_q = losses.critic_loss(q, targets)
+        loss_q = losses.critic_loss(q, targets, self._head_weights)
         lam = None
         loss_critic = loss_q
         if method.uses_lambda:

@@ -163,8 +163,10 @@ def action_penalty(actions: torch.Tensor) -> torch.Tensor:
     return -(actions - actions.clamp(-1.0, 1.0)).norm(dim=-1)
 
 
-def critic_loss(q: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Σ over heads of the mean squared error to the (stopped) Retrace targets (Eq. 7)."""
-    return (
-        F.mse_loss(q, targets.detach(), reduction="none").mean(dim=tuple(range(q.dim() - 1))).sum()
-    )
+def critic_loss(
+    q: torch.Tensor, targets: torch.Tensor, head_weights: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Σ over heads of the mean squared error to the (stopped) Retrace targets (Eq. 7), each
+    head's term times ``head_weights`` [H] when given."""
+    per_head = F.mse_loss(q, targets.detach(), reduction="none").mean(dim=tuple(range(q.dim() - 1)))
+    return (per_head if head_weights is None else per_head * head_weights).sum()

@@ -106,8 +106,13 @@ class Critic(nn.Module):
 
         In-place add and tanh: neither the action layer's output nor the norm's is needed by a
         backward pass, and for N sampled actions these are the [N, ..., H] activations.
+
+        The action is clipped to [-1, 1] first, as the environment clips what it executes: an
+        out-of-bounds action has exactly the value of its clipped one. Without the clip the
+        critic extrapolates beyond the bounds it never sees executed, and MPO's weighted fit
+        chases it: on cartpole swing-up |μ| averaged 2.8 (max 5.2) after 10k steps.
         """
-        h = self.action_in(action).add_(feat)
+        h = self.action_in(action.clamp(-1.0, 1.0)).add_(feat)
         h = self.q_norm(h).tanh_()
         return self.q_heads(self.q_torso(h))
 

@@ -210,7 +210,7 @@ def test_in_place_critic_layers_compute_the_plain_forward_and_gradients():
     critic = Critic(4, 2, (16, 8), n_costs=2, lambda_init=3.0)
     x, a = torch.randn(6, 4), torch.randn(6, 2)
     c = critic
-    h = torch.tanh(c.q_norm(c.state_in(x) + c.action_in(a)))
+    h = torch.tanh(c.q_norm(c.state_in(x) + c.action_in(a.clamp(-1.0, 1.0))))
     lin = c.q_torso[0]
     expected = c.q_heads(torch.nn.functional.elu(lin(h)))
     got = critic.q(x, a)
@@ -221,3 +221,22 @@ def test_in_place_critic_layers_compute_the_plain_forward_and_gradients():
     for gg, ge in zip(g_got, g_exp, strict=True):
         if ge is not None:  # ELU's in-place backward reads its output: last-bit differences
             torch.testing.assert_close(gg, ge, rtol=1e-6, atol=1e-6)
+
+
+def test_critic_values_an_out_of_bounds_action_as_its_clipped_one():
+    # The env executes clip(a): Q(s, a) must equal Q(s, clip(a)), and inside the bounds the
+    # action must still matter (the clip is not a constant).
+    critic = Critic(4, 1, (16, 8), n_costs=1, lambda_init=3.0)
+    x = torch.randn(5, 4)
+    far = torch.tensor([[-7.0], [-1.5], [1.2], [3.0], [40.0]])
+    torch.testing.assert_close(critic.q(x, far), critic.q(x, far.clamp(-1.0, 1.0)))
+    inside = critic.q(x, torch.full((5, 1), 0.5)) - critic.q(x, torch.full((5, 1), -0.5))
+    assert inside.abs().max() > 1e-4
+
+
+def test_critic_loss_weights_each_head():
+    # cost_loss_weight scales only the cost heads' squared errors
+    q, targets = torch.zeros(3, 4, 2), torch.stack([torch.ones(3, 4), 10 * torch.ones(3, 4)], -1)
+    assert losses.critic_loss(q, targets).item() == pytest.approx(1 + 100)
+    weighted = losses.critic_loss(q, targets, torch.tensor([1.0, 1e-2]))
+    assert weighted.item() == pytest.approx(1 + 1)
