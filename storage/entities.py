@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any
 
 from storage import models
 
 
 def _iso(t: datetime | None) -> str | None:
-    if t is None:
-        return None
-    # SQLite hands back naive datetimes; everything is stored in UTC, so say so
-    return (t if t.tzinfo else t.replace(tzinfo=UTC)).isoformat()
+    return t.isoformat() if t else None  # aware: models.UTCDateTime tags SQLite's values as UTC
 
 
 @dataclass(frozen=True)

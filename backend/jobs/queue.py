@@ -17,7 +17,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import func, select, update
@@ -32,11 +32,6 @@ JOB_STATES = ("queued", "running", "cancelling", "succeeded", "failed", "cancell
 ENDED_STATES = ("succeeded", "failed", "cancelled")
 ACTIVE = ("running", "cancelling")
 RETRYABLE = ("failed", "cancelled")
-
-
-def aware(t: datetime | None) -> datetime | None:
-    """SQLite hands back naive datetimes; everything is stored in UTC."""
-    return t if t is None or t.tzinfo else t.replace(tzinfo=UTC)
 
 
 @dataclass(frozen=True)
@@ -66,8 +61,8 @@ class JobView(Entity):
         return cls(
             row.id, row.run_id, row.experiment_id, row.sweep_id, dict(row.config or {}),
             row.state, row.priority, row.attempts, row.executor, row.external_id, row.worker,
-            row.pid, aware(row.heartbeat_at), row.exit_code, row.error, row.log_path,
-            aware(row.created_at), aware(row.started_at), aware(row.ended_at),
+            row.pid, row.heartbeat_at, row.exit_code, row.error, row.log_path,
+            row.created_at, row.started_at, row.ended_at,
         )  # fmt: skip
 
     @property
@@ -90,7 +85,7 @@ class SweepView(Entity):
     def of(cls, row: Sweep) -> SweepView:
         return cls(
             row.id, row.name, row.experiment_id, row.preset, dict(row.base_config or {}),
-            dict(row.grid or {}), row.dropped, aware(row.created_at),
+            dict(row.grid or {}), row.dropped, row.created_at,
         )  # fmt: skip
 
 
