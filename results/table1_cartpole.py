@@ -82,6 +82,7 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
         result[proto] = table
     for s in all_specs:
         e = book.final_eval(s)
+        lagrange = book.store.metric_summary(book.run_id(s))
         per_run.append(
             {
                 "run": s.key,
@@ -89,6 +90,14 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
                 "status": book.store.get_run(book.run_id(s)).status,
                 "target_steps": s.steps,
                 "last_eval_step": e.get("eval/sampled/reward_full", {}).get("step"),
+                # each protocol's (reward, penalty) over the full episode, for the seed spread
+                **{
+                    proto: [e[f"eval/{proto}/{q}_full"]["latest"] for q in ("reward", "penalty")]
+                    for proto in PROTOCOLS
+                    if f"eval/{proto}/reward_full" in e
+                },
+                # which phase the constraint is in (constrained runs): share of the batch at λ'_max
+                "frac_at_lambda_max": lagrange.get("lagrange/frac_at_max", {}).get("latest"),
             }
         )
     out = {**result.pop("sampled"), "policy_mean": result.pop("mean")}
@@ -149,11 +158,27 @@ def markdown(res: dict) -> str:
             paper = [f"{PAPER[m][window][0]:.3f} / {PAPER[m][window][1]:.3f}" for m in METHODS]
             lines.append(f"| {window} | " + " | ".join(ours + paper) + " |")
         lines.append("")
-    lines += ["## Runs", "", "| run | id | status | last evaluation at step |", "|---|---|---|---|"]
     lines += [
-        f"| {r['run']} | {r['run_id']} | {r['status']} | {r['last_eval_step']} |"
-        for r in res["runs"]
+        "## Runs",
+        "",
+        "Full-episode reward / penalty of each run's last evaluation; the last column is the share "
+        "of the learner's batch with λ' at its upper bound (1: the bound is not yet met anywhere, "
+        "so the cost is not being traded).",
+        "",
+        "| run | id | status | last evaluation at step | sampled | policy mean | at λ'_max |",
+        "|---|---|---|---|---|---|---|",
     ]
+
+    def pair(v: list | None) -> str:
+        return f"{v[0]:.3f} / {v[1]:.3f}" if v else "–"
+
+    for r in res["runs"]:
+        lam = r.get("frac_at_lambda_max")
+        lines.append(
+            f"| {r['run']} | {r['run_id']} | {r['status']} | {r['last_eval_step']} | "
+            f"{pair(r.get('sampled'))} | {pair(r.get('mean'))} | "
+            f"{'–' if lam is None else f'{lam:.2f}'} |"
+        )
     return "\n".join(lines) + "\n"
 
 
