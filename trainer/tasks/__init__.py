@@ -10,7 +10,15 @@ it for the trainer. Static facts (units, bounds, episode length) are in trainer.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+
+# dm_control picks an OpenGL backend when it is imported; without a display its first choice
+# (GLFW) prints an X11 warning into every job log. The tasks never render pixels (the viewers
+# draw the scene from poses), so without a display no GL backend is loaded unless the user
+# names one in MUJOCO_GL.
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np
 
