@@ -2,6 +2,11 @@
 
     uv run python results/table1_cartpole.py [--steps 300000] [--seeds 2] [--parallel 2]
     uv run python results/table1_cartpole.py --report     # write the table from what has run so far
+    uv run python results/table1_cartpole.py --extra-bounds 0.6   # + constrained runs at r̄ = 0.6
+
+``--extra-bounds`` adds supplementary constrained columns at other per-step bounds (not in the
+paper's table): at a bound the agent reaches within the step budget, λ(s) leaves its upper clamp
+and the run shows the cost-minimising phase that r̄ = 0.9 only reaches late.
 
 Runs are resumed from their checkpoints when the script is started again (Ctrl-C stops them with a
 checkpoint). It writes results/table1_cartpole.json and .md with what was measured: the steps each
@@ -30,10 +35,20 @@ PAPER = {  # Table I of the paper, cartpole rows: (reward, penalty)
 PROTOCOLS = {"sampled": "the paper's protocol: sampled (executed) actions", "mean": "policy mean"}
 
 
-def specs(steps: int, seeds: int, eval_every: int, eval_episodes: int) -> list[RunSpec]:
+def column(bound: float) -> str:
+    """The name of a supplementary constrained column at per-step bound ``bound``."""
+    return f"constrained (r̄={bound:g})"
+
+
+def specs(
+    steps: int, seeds: int, eval_every: int, eval_episodes: int, extra_bounds: list[float] = ()
+) -> list[RunSpec]:
+    """One spec per (column, seed): the paper's three methods, then the extra bounds."""
+    columns = [(m, m, 0.9 if m == "constrained" else None, m) for m in METHODS]
+    columns += [(column(b), "constrained", b, f"constrained-r{b:g}") for b in extra_bounds]
     out = []
     for seed in range(seeds):
-        for method in METHODS:
+        for col, method, bound, key in columns:
             args = [
                 "--task",
                 "cartpole-swingup",
@@ -52,11 +67,9 @@ def specs(steps: int, seeds: int, eval_every: int, eval_episodes: int) -> list[R
                 "--experiment",
                 "table1-cartpole",
             ]
-            if method == "constrained":
-                args += ["--bound", "0.9"]
-            out.append(
-                RunSpec(f"{method}/seed{seed}", args, steps, {"method": method, "seed": seed})
-            )
+            if bound is not None:
+                args += ["--bound", str(bound)]
+            out.append(RunSpec(f"{key}/seed{seed}", args, steps, {"column": col, "seed": seed}))
     return out
 
 
@@ -65,8 +78,8 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
     per_run = []
     for proto in PROTOCOLS:
         table = {}
-        for method in METHODS:
-            evals = [(s, book.final_eval(s)) for s in all_specs if s.meta["method"] == method]
+        for method in dict.fromkeys(s.meta["column"] for s in all_specs):
+            evals = [(s, book.final_eval(s)) for s in all_specs if s.meta["column"] == method]
             evals = [(s, e) for s, e in evals if f"eval/{proto}/reward_full" in e]
             if not evals:
                 continue
@@ -83,11 +96,17 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
     for s in all_specs:
         e = book.final_eval(s)
         lagrange = book.store.metric_summary(book.run_id(s))
+        run = book.store.get_run(book.run_id(s))
         per_run.append(
             {
                 "run": s.key,
                 "run_id": book.run_id(s),
-                "status": book.store.get_run(book.run_id(s)).status,
+                "status": run.status,
+                "wall_s": (
+                    round((run.ended_at - run.started_at).total_seconds())
+                    if run.started_at and run.ended_at
+                    else None
+                ),
                 "target_steps": s.steps,
                 "last_eval_step": e.get("eval/sampled/reward_full", {}).get("step"),
                 # each protocol's (reward, penalty) over the full episode, for the seed spread
@@ -100,19 +119,24 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
                 "frac_at_lambda_max": lagrange.get("lagrange/frac_at_max", {}).get("latest"),
             }
         )
-    out = {**result.pop("sampled"), "policy_mean": result.pop("mean")}
+    # The paper's columns at the top level (and under policy_mean); extra bounds under
+    # "supplementary", each protocol alike.
+    extra = {p: {c: v for c, v in t.items() if c not in METHODS} for p, t in result.items()}
+    main = {p: {c: v for c, v in t.items() if c in METHODS} for p, t in result.items()}
+    out = {**main["sampled"], "policy_mean": main["mean"]}
+    if any(extra.values()):
+        out["supplementary"] = {**extra["sampled"], "policy_mean": extra["mean"]}
     reached = [r["last_eval_step"] for r in per_run if r["last_eval_step"] is not None]
     out.update(
         {
-            "seeds": max(
-                (c["seeds"] for c in out.values() if isinstance(c, dict) and "seeds" in c),
-                default=0,
-            ),
+            "seeds": min((out[m]["seeds"] for m in METHODS if m in out), default=0),
             "steps": min(reached) if reached else 0,
             "target_steps": all_specs[0].steps,
             "finished": all(r["status"] == "succeeded" for r in per_run),
             "runs": per_run,
-            "wall_s": round(wall_s, 1),
+            # machine time of the table: every run's own wall time, summed (two ran side by side)
+            "wall_s": sum(r["wall_s"] or 0 for r in per_run),
+            "invocation_wall_s": round(wall_s, 1),
             "command": command,
             "protocol": "top level: sampled actions (the paper's); policy_mean: the policy mean",
             "cost": "actuator force |gear·u| in N (gear 10), the L2 norm of the force vector",
@@ -133,27 +157,40 @@ def markdown(res: dict) -> str:
         "",
         f"Seeds per method: {res['seeds']}; evaluated at ≥ {res['steps']} env steps of "
         f"{res['target_steps']} planned; all runs finished: {res['finished']}. "
-        "Cost: actuator force |gear·u| (N). Each cell: average per-step reward / penalty.",
+        "Cost: actuator force |gear·u| (N). Each cell: average per-step reward / penalty of the "
+        "last evaluation (5 episodes unless the command says otherwise), mean over seeds. "
+        f"Machine time: {res['wall_s'] / 3600:.1f} h of runs, two side by side on 2 cores.",
         "",
     ]
+    if res.get("supplementary"):
+        lines += [
+            "Supplementary columns (not in the paper): the constrained agent at other per-step "
+            "bounds r̄, to show the phase in which λ(s) leaves its upper clamp and the cost is "
+            "traded, which r̄ = 0.9 reaches only late.",
+            "",
+        ]
+    supplementary = res.get("supplementary", {})
+    extras = [c for c in supplementary if c != "policy_mean"]
     for proto, label in (("sampled", PROTOCOLS["sampled"]), ("policy_mean", PROTOCOLS["mean"])):
         table = res if proto == "sampled" else res["policy_mean"]
+        table = {**table, **(supplementary if proto == "sampled" else supplementary.get(proto, {}))}
+        ours_columns = [*METHODS, *extras]
         lines += [
             f"## {label}",
             "",
             "| window | "
-            + " | ".join(f"{m} (ours)" for m in METHODS)
+            + " | ".join(f"{m} (ours)" for m in ours_columns)
             + " | "
             + " | ".join(f"{m} (paper)" for m in METHODS)
             + " |",
-            "|---" * (2 * len(METHODS) + 1) + "|",
+            "|---" * (len(ours_columns) + len(METHODS) + 1) + "|",
         ]
         for window in ("full", "last_half"):
             ours = [
                 f"{table[m][window]['reward']:.3f} / {table[m][window]['penalty']:.3f}"
                 if m in table
                 else "–"
-                for m in METHODS
+                for m in ours_columns
             ]
             paper = [f"{PAPER[m][window][0]:.3f} / {PAPER[m][window][1]:.3f}" for m in METHODS]
             lines.append(f"| {window} | " + " | ".join(ours + paper) + " |")
@@ -190,13 +227,20 @@ def main() -> None:
     ap.add_argument("--eval-every", type=int, default=20_000)
     ap.add_argument("--eval-episodes", type=int, default=5)
     ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/table1"))
+    ap.add_argument(
+        "--extra-bounds", type=float, nargs="*", default=[], metavar="R",
+        help="supplementary constrained columns at these per-step bounds (e.g. 0.6)",
+    )  # fmt: skip
     ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
     a = ap.parse_args()
     if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0:
         print("error: --steps, --seeds and --parallel must be > 0", file=sys.stderr)
         sys.exit(2)
     book = RunBook(a.data_dir, "table1-cartpole")
-    all_specs = specs(a.steps, a.seeds, a.eval_every, a.eval_episodes)
+    if any(not 0 < b < 1 for b in a.extra_bounds):
+        print("error: --extra-bounds: per-step bounds must lie in (0, 1)", file=sys.stderr)
+        sys.exit(2)
+    all_specs = specs(a.steps, a.seeds, a.eval_every, a.eval_episodes, a.extra_bounds)
     command = "uv run python results/table1_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
     if not a.report:
