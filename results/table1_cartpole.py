@@ -149,6 +149,35 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
     return out
 
 
+def reading(res: dict) -> list[str]:
+    """What the measured numbers say about the paper's claim, computed from them: how many times
+    lower the constrained penalty is than the unconstrained one, whether the bound holds, and
+    which phase the constraint ended in."""
+    if not all(m in res for m in ("constrained", "unconstrained")):
+        return []
+    c, u = res["constrained"], res["unconstrained"]
+    parts = []
+    for window in ("full", "last_half"):
+        ratio = u[window]["penalty"] / max(c[window]["penalty"], 1e-9)
+        met = "meets" if c[window]["reward"] >= 0.9 else "misses"
+        parts.append(
+            f"{window.replace('_', ' ')}: penalty {ratio:.1f}× lower than unconstrained, reward "
+            f"{c[window]['reward']:.3f} vs {u[window]['reward']:.3f} ({met} r̄ = 0.9)"
+        )
+    lam = [
+        r["frac_at_lambda_max"]
+        for r in res["runs"]
+        if r["run"].startswith("constrained/") and r.get("frac_at_lambda_max") is not None
+    ]
+    line = "Reading (sampled actions, constrained vs unconstrained): " + "; ".join(parts) + "."
+    if lam:
+        line += (
+            f" At the end {statistics.fmean(lam):.0%} of the constrained learner's batch still had "
+            "λ' at its upper clamp (states where the critic expects the bound to be missed)."
+        )
+    return [line, ""]
+
+
 def markdown(res: dict) -> str:
     lines = [
         "# Table I, cartpole swing-up (measured here)",
@@ -169,6 +198,7 @@ def markdown(res: dict) -> str:
             "traded, which r̄ = 0.9 reaches only late.",
             "",
         ]
+    lines += reading(res)
     supplementary = res.get("supplementary", {})
     extras = [c for c in supplementary if c != "policy_mean"]
     for proto, label in (("sampled", PROTOCOLS["sampled"]), ("policy_mean", PROTOCOLS["mean"])):
