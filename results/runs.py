@@ -107,8 +107,3 @@ class RunBook:
                 if p.poll() is not None:
                     print(f"end {key}: exit {p.returncode}", flush=True)
                     del running[key]
-
-    def final_eval(self, spec: RunSpec) -> dict:
-        """The last evaluation of the run: eval/… values at the largest evaluated step."""
-        summary = self.store.metric_summary(self.run_id(spec))
-        return {k: v for k, v in summary.items() if k.startswith("eval/")}

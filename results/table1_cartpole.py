@@ -76,10 +76,12 @@ def specs(
 def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float) -> dict:
     result: dict = {}
     per_run = []
+    # One read of each run's metric summaries: its last evaluation and its λ phase come from it.
+    summaries = {s.key: book.store.metric_summary(book.run_id(s)) for s in all_specs}
     for proto in PROTOCOLS:
         table = {}
         for method in dict.fromkeys(s.meta["column"] for s in all_specs):
-            evals = [(s, book.final_eval(s)) for s in all_specs if s.meta["column"] == method]
+            evals = [(s, summaries[s.key]) for s in all_specs if s.meta["column"] == method]
             evals = [(s, e) for s, e in evals if f"eval/{proto}/reward_full" in e]
             if not evals:
                 continue
@@ -94,8 +96,7 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
             table[method] = cell
         result[proto] = table
     for s in all_specs:
-        e = book.final_eval(s)
-        lagrange = book.store.metric_summary(book.run_id(s))
+        e = summaries[s.key]
         run = book.store.get_run(book.run_id(s))
         per_run.append(
             {
@@ -116,7 +117,7 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
                     if f"eval/{proto}/reward_full" in e
                 },
                 # which phase the constraint is in (constrained runs): share of the batch at λ'_max
-                "frac_at_lambda_max": lagrange.get("lagrange/frac_at_max", {}).get("latest"),
+                "frac_at_lambda_max": e.get("lagrange/frac_at_max", {}).get("latest"),
             }
         )
     # The paper's columns at the top level (and under policy_mean); extra bounds under
@@ -200,11 +201,14 @@ def markdown(res: dict) -> str:
         ]
     lines += reading(res)
     supplementary = res.get("supplementary", {})
-    extras = [c for c in supplementary if c != "policy_mean"]
+    ours_columns = [*METHODS, *(c for c in supplementary if c != "policy_mean")]
     for proto, label in (("sampled", PROTOCOLS["sampled"]), ("policy_mean", PROTOCOLS["mean"])):
-        table = res if proto == "sampled" else res["policy_mean"]
-        table = {**table, **(supplementary if proto == "sampled" else supplementary.get(proto, {}))}
-        ours_columns = [*METHODS, *extras]
+        main, extra = (
+            (res, supplementary)
+            if proto == "sampled"
+            else (res["policy_mean"], supplementary.get("policy_mean", {}))
+        )
+        table = {**main, **extra}
         lines += [
             f"## {label}",
             "",

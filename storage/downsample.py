@@ -15,12 +15,13 @@ series); longer series loop over the buckets. Compare asks for 200 series of ~10
 Python loop over 250 buckets per series cost ~1 ms each and dominated the first page load."""
 
 
-def _segment_arg(y: np.ndarray, starts: np.ndarray, reduce: np.ufunc) -> np.ndarray:
+def _segment_arg(
+    y: np.ndarray, starts: np.ndarray, lengths: np.ndarray, reduce: np.ufunc
+) -> np.ndarray:
     """Index of the first extreme (``reduce`` = np.minimum or np.maximum) of each segment
-    y[starts[i]:starts[i+1]], vectorised: the segment's extreme, then its first position. Every
-    segment has a hit: NaN arrives already replaced by ±inf."""
+    y[starts[i]:starts[i] + lengths[i]], vectorised: the segment's extreme, then its first
+    position. Every segment has a hit: NaN arrives already replaced by ±inf."""
     extreme = reduce.reduceat(y, starts)
-    lengths = np.diff(np.append(starts, len(y)))
     hits = np.flatnonzero(y == np.repeat(extreme, lengths))
     segment = np.searchsorted(starts, hits, side="right") - 1
     first = np.flatnonzero(np.diff(segment, prepend=-1))  # segment is sorted: where it changes
@@ -56,18 +57,19 @@ def minmax_indices(x: np.ndarray, y: np.ndarray, max_points: int) -> np.ndarray:
     if np.isnan(y).any():  # NaN wins neither a min nor a max; ±inf still may (a real extreme)
         y_lo, y_hi = np.where(np.isnan(y), np.inf, y), np.where(np.isnan(y), -np.inf, y)
     if n <= _VECTORISED_MAX_POINTS:
+        lengths = ends - starts + 1
         keep = np.concatenate(
             (
                 starts,
                 ends,
-                _segment_arg(y_lo, starts, np.minimum),
-                _segment_arg(y_hi, starts, np.maximum),
+                _segment_arg(y_lo, starts, lengths, np.minimum),
+                _segment_arg(y_hi, starts, lengths, np.maximum),
             )
         )
     else:
         keep = np.empty(4 * len(starts), dtype=np.int64)
         # A loop over ≤ max_points/4 buckets with numpy's argmin/argmax on each slice beats the
-        # segment reductions below on 10^6 points: no million-element temporaries.
+        # segment reductions above on 10^6 points: no million-element temporaries.
         for i, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
             lo, hi = int(y_lo[a : b + 1].argmin()), int(y_hi[a : b + 1].argmax())
             keep[4 * i : 4 * i + 4] = (a, b, a + lo, a + hi)
