@@ -2,14 +2,16 @@
 dm_control steps/s, and Stable-Baselines3 SAC's gradient updates/s at the same batch and hidden
 sizes, all measured in this one run on this machine.
 
-    python bench/learner.py [--quick] [--seconds S] [--threads K]
+    python bench/learner.py [--quick] [--seconds S] [--threads K] [--compile auto|on|off]
 
 The comparison, printed before the numbers: both learners update on 128 transitions per
 gradient step (ours: 32 sequences × 4 steps, the cartpole preset; SB3: batch_size 128), with
 policy 100-100 and critic 200-200 (SB3: its twin Q networks of that size), on the same number of
 torch threads (1 unless --threads). Per update ours also evaluates the target critic on 20
 sampled actions at each of the 160 states (MPO's E-step and the Retrace expectation), SAC on one.
-Our updates are timed as the training loop runs them (metrics on every 10th update).
+Our updates are timed as the training loop runs them (metrics on every 10th update), with the
+losses compiled by torch.compile as long runs do (``--compile off``: eager; the compile itself
+happens in the warm-up, before any timing).
 
 SB3 is installed by the bench into bench/.peers/sb3-venv (python -m venv + pip). Its SAC trains
 on a replay of random transitions with cartpole's observation and action sizes: a gradient
@@ -150,6 +152,10 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=None, help="seconds per measurement")
     p.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
     p.add_argument("--threads", type=int, default=1, help="torch threads for both learners")
+    p.add_argument(
+        "--compile", default="auto", choices=("auto", "on", "off"),
+        help="the trainer's compile option (auto: on, as in runs of >= 50k steps)",
+    )  # fmt: skip
     args = p.parse_args()
     if args.threads < 1:
         p.error("--threads: must be >= 1")
@@ -160,11 +166,14 @@ def main() -> None:
 
     from trainer.actor import Actor
     from trainer.config import TrainConfig
-    from trainer.learner import timed_steps
+    from trainer.learner import timed_steps, wants_compile
     from trainer.loop import Trainer
 
-    cfg = TrainConfig(task="cartpole-swingup", method="constrained", device="cpu")
+    cfg = TrainConfig(
+        task="cartpole-swingup", method="constrained", device="cpu", compile=args.compile
+    )
     trainer = Trainer(cfg, tracker=None)  # sets 1 torch thread, as trainer processes use
+    compiled = wants_compile(cfg)
     torch.set_num_threads(args.threads)
     actor: Actor = trainer.actor  # type: ignore[assignment]
     batch = cfg.batch_size * cfg.seq_len
@@ -172,7 +181,7 @@ def main() -> None:
     print(
         f"ours:    batch {cfg.batch_size} seqs x {cfg.seq_len} steps = {batch} transitions, "
         f"{cfg.num_samples} sampled actions/state, policy {pi}, critic {qf}, "
-        f"{args.threads} thread(s)"
+        f"{args.threads} thread(s), torch.compile {'on' if compiled else 'off'}"
     )
     if not args.no_sb3:
         print(f"SB3 SAC: batch {batch} transitions, policy {pi}, twin critics {qf}, "
@@ -192,7 +201,7 @@ def main() -> None:
     env_sps, raw = interleave(acting, raw_env.run, seconds, slices)
 
     learner = trainer.learner
-    timed_steps(learner, 20)  # warm-up
+    timed_steps(learner, 20)  # warm-up (and the compile, when on)
 
     def ours(sec: float) -> tuple[int, float]:
         return _timed(lambda: timed_steps(learner, 10), sec, 10)
@@ -215,6 +224,7 @@ def main() -> None:
         "policy_hidden": list(cfg.policy_hidden),
         "critic_hidden": list(cfg.critic_hidden),
         "threads": args.threads,
+        "compiled": compiled,
     }
     print(f"learner: {ups:.1f} updates/s; acting loop {env_sps:.0f} steps/s; raw {raw:.0f}/s")
     if sb3_ups is not None:

@@ -99,10 +99,12 @@ def _describe(err: Any) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     cfg, args = parse_config(argv)
+    from trainer.learner import wants_compile
     from trainer.loop import Trainer, resolve_device  # torch loads only for a valid config
 
     try:
         resolve_device(cfg.device)
+        wants_compile(cfg)
     except ValueError as e:
         fail(f"--{e}")
     from storage.tracker import Tracker

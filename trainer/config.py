@@ -85,6 +85,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Hyperparameter presets per task: Table IV with the CPU departures above applied."""
 
 DEVICES = ("auto", "cpu", "cuda")
+COMPILE_MODES = ("auto", "on", "off")
+COMPILE_AUTO_MIN_STEPS = 50_000
+"""``compile="auto"`` compiles runs of at least this many env steps: the compile takes 10–40 s
+once, which a shorter run does not win back"""
 
 
 class TrainConfig(BaseModel):
@@ -127,6 +131,9 @@ class TrainConfig(BaseModel):
     """1: act in-process; N > 1: N actor processes feeding the learner"""
     device: str = Field("auto", json_schema_extra={"enum": list(DEVICES)})
     """auto | cpu | cuda"""
+    compile: str = Field("auto", json_schema_extra={"enum": list(COMPILE_MODES)})
+    """auto | on | off: torch.compile the learner's loss computation (auto: on for runs of
+    ≥ 50k steps when a C++ compiler is present)"""
     record_rollouts: bool = False
     """record evaluation rollouts for the viewers (handled by the rollout recorder)"""
     rerun_live: bool = False
@@ -222,6 +229,13 @@ class TrainConfig(BaseModel):
     def _known_device(cls, v: str) -> str:
         if v not in DEVICES:
             raise ValueError(f"unknown device {v!r}; allowed: {', '.join(DEVICES)}")
+        return v
+
+    @field_validator("compile")
+    @classmethod
+    def _known_compile(cls, v: str) -> str:
+        if v not in COMPILE_MODES:
+            raise ValueError(f"unknown compile mode {v!r}; allowed: {', '.join(COMPILE_MODES)}")
         return v
 
     @field_validator(

@@ -8,26 +8,41 @@ It computes exactly that update, arranged for speed on a CPU, where an update is
 small tensor ops around one large one (the target critic on N sampled actions at every state):
 the target passes run without autograd, the critic's state part once per state, both E-steps
 in one call, one fit to their summed weights, one backward pass for all three losses, fused
-Adam, and metrics only when asked for. tests/trainer/test_learner.py checks it against the plain
-form of the same update.
+Adam, metrics only when asked for, and (``compile``) the losses through torch.compile.
+tests/trainer/test_learner.py checks it, compiled and not, against the plain form of the same
+update.
 """
 
 from __future__ import annotations
 
 import copy
+import shutil
+import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import torch
 
 from trainer import losses
-from trainer.config import TrainConfig
+from trainer.config import COMPILE_AUTO_MIN_STEPS, TrainConfig
 from trainer.methods import Method
 from trainer.networks import Critic, GaussianPolicy
 from trainer.replay import SequenceReplay, split_fields
 
 METRICS_EVERY = 10
 """the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
+
+
+def wants_compile(cfg: TrainConfig) -> bool:
+    """Whether the run compiles its loss computation; ``compile="on"`` without a C++ compiler
+    (which torch.compile's CPU backend needs) is a ValueError naming the option."""
+    have_compiler = any(shutil.which(c) for c in ("g++", "c++", "clang++"))
+    if cfg.compile == "on" and not have_compiler:
+        raise ValueError("compile: on needs a C++ compiler (g++) for torch.compile; none found")
+    if cfg.compile == "auto":
+        return have_compiler and cfg.steps >= COMPILE_AUTO_MIN_STEPS
+    return cfg.compile == "on"
 
 
 class Learner:
@@ -41,6 +56,7 @@ class Learner:
         n_costs: int,
         replay: SequenceReplay,
         device: torch.device,
+        compile_update: bool = False,
     ) -> None:
         self.cfg, self.method, self.replay, self.device = cfg, method, replay, device
         self.lam_min, self.lam_max = losses.lambda_bounds(cfg.lambda_epsilon, cfg.lambda_min)
@@ -67,11 +83,12 @@ class Learner:
         )
         self.updates = 0
         self.has_goal = goal_size > 0
-        self._fixed_bound: torch.Tensor | None = None
         self._critic_params = list(self.critic.parameters())
         self._policy_params = list(self.policy.parameters())
         self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
         self._head_weights = torch.tensor([1.0] + [cfg.cost_loss_weight] * n_costs, device=device)
+        if compile_update:
+            self._losses = _compiled(self._losses)
 
     # --- helpers ------------------------------------------------------------------------------
     def _batch(self) -> dict[str, torch.Tensor]:
@@ -85,17 +102,61 @@ class Learner:
             return goal[..., 0]
         if self.cfg.bound is None:
             return None
-        if self._fixed_bound is None or self._fixed_bound.shape != goal.shape[:-1]:
-            self._fixed_bound = torch.full(goal.shape[:-1], self.cfg.bound, device=self.device)
-        return self._fixed_bound
+        # Made per call, not cached on self: an attribute set inside a compiled function
+        # would make torch.compile trace the update a second time.
+        return torch.full(goal.shape[:-1], self.cfg.bound, device=self.device)
 
     # --- Algorithm 1 --------------------------------------------------------------------------
     def step(self, with_metrics: bool = True) -> dict[str, float]:
         """One learner update; returns its metrics (namespaced keys), or {} without
         ``with_metrics`` (the loop asks only on updates whose metrics it logs: computing them
         costs dozens of small ops per update)."""
-        cfg, method = self.cfg, self.method
         b = self._batch()  # line 4: sample sequences [T, B, ...]
+        loss_critic, loss_policy, loss_temp, aux = self._losses(b)
+        cfg = self.cfg
+        for opt in (self.critic_opt, self.policy_opt, self.dual_opt):
+            opt.zero_grad(set_to_none=True)
+        torch.autograd.backward([loss_critic, loss_policy, loss_temp])
+        self._apply(aux["kl_mean"], aux["kl_cov"])
+
+        self.updates += 1
+        if self.updates % cfg.target_update_period == 0:
+            self.update_targets()
+        if not with_metrics:
+            return {}
+        metrics: dict[str, float] = {}
+        lam, kl_mean, kl_cov = aux["lam"], aux["kl_mean"], aux["kl_cov"]
+        q, targets, std, mean = aux["q"], aux["targets"], aux["std"], aux["mean"]
+        if lam is not None:
+            metrics.update(self._lambda_metrics(lam, aux["margin"], aux["loss_lam"]))
+        metrics.update(
+            {
+                "critic/loss": aux["loss_q"].item(),
+                "critic/q_r_mean": q[..., 0].mean().item(),
+                "critic/q_c_mean": q[..., 1:].sum(-1).mean().item(),
+                "critic/target_r_mean": targets[..., 0].mean().item(),
+                "critic/retrace_c_mean": aux["traces"].mean().item(),
+                "mpo/temperature": self.log_temperature.exp().item(),
+                "mpo/temperature_penalty": self.log_temperature_penalty.exp().item(),
+                "mpo/kl_mean": kl_mean.item(),
+                "mpo/kl_cov": kl_cov.item(),
+                "mpo/alpha_mean": self.log_alpha_mean.exp().item(),
+                "mpo/alpha_cov": self.log_alpha_cov.exp().item(),
+                "mpo/kl_weights": _kl_from_uniform(aux["weights"][:, 0]).item(),
+                "mpo/q_policy_mean": aux["q_policy"].mean().item(),
+                "mpo/policy_loss": loss_policy.item(),
+                "mpo/std_mean": std.mean().item(),
+                "mpo/mean_abs": mean.abs().mean().item(),
+                "learner/updates": float(self.updates),
+            }
+        )
+        return metrics
+
+    def _losses(
+        self, b: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+        """Algorithm 1's lines 5–12 on one batch: the three losses and what the metrics need."""
+        cfg, method = self.cfg, self.method
         if self.has_goal:
             x = torch.cat([b["obs"], b["goal"]], -1)  # s_0..s_{T-1} (with z)
             x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
@@ -105,20 +166,16 @@ class Learner:
         r_bar = self._bound(b["goal"])
         v_bar = None if r_bar is None else r_bar / (1.0 - cfg.gamma)  # V̄_r = r̄/(1−γ)
 
-        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces. The
-        # target critic's passes, the bulk of an update, run in inference mode (no autograd
-        # bookkeeping); everything the policy loss reuses is made under no_grad, because tensors
-        # made in inference mode cannot be saved for a backward pass.
+        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces, all
+        # without autograd (the target critic's pass over the N sampled actions is the bulk of
+        # an update). The state part φ_s(s) is computed once per state, for the N sampled
+        # actions and for Q'(s_t, a_t) of the replayed ones.
         with torch.no_grad():
             mean_old, std_old = self.target_policy(x_ext)
             samples = losses.gaussian_sample(mean_old, std_old, cfg.num_samples)  # [N, T+1, B, A]
-        with torch.inference_mode():
-            # The state part φ_s(s) once per state, for the N sampled actions and for
-            # Q'(s_t, a_t) of the replayed ones.
             feat_old = self.target_critic.state_features(x_ext)
             q_samples = self.target_critic.q_from_features(feat_old.unsqueeze(0), samples)
             q_target = self.target_critic.q_from_features(feat_old[:-1], b["action"])
-        with torch.no_grad():
             v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
             log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
             traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)  # min(1, π/b)
@@ -167,9 +224,17 @@ class Learner:
         alpha_mean, alpha_cov = self.log_alpha_mean.exp(), self.log_alpha_cov.exp()
         loss_policy = -fit + alpha_mean * kl_mean + alpha_cov * kl_cov  # Eq. 11 as a penalty
 
-        for opt in (self.critic_opt, self.policy_opt, self.dual_opt):
-            opt.zero_grad(set_to_none=True)
-        torch.autograd.backward([loss_critic, loss_policy, loss_temp])
+        aux = dict(
+            lam=lam, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
+            loss_lam=loss_lam if lam is not None else None, loss_q=loss_q, q=q, targets=targets,
+            traces=traces, kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy,
+            std=std, mean=mean,
+        )  # fmt: skip
+        return loss_critic, loss_policy, loss_temp, aux
+
+    def _apply(self, kl_mean: torch.Tensor, kl_cov: torch.Tensor) -> None:
+        """Clip the gradients, step the optimisers and the KL duals."""
+        cfg = self.cfg
         torch.nn.utils.clip_grad_norm_(self._critic_params, cfg.grad_clip)
         torch.nn.utils.clip_grad_norm_(self._policy_params, cfg.grad_clip)
         self.critic_opt.step()
@@ -180,37 +245,6 @@ class Learner:
             self.log_temperature_penalty.clamp_(-6.9, 6.9)
         losses.kl_dual_step(self.log_alpha_mean, kl_mean, cfg.epsilon_mean, cfg.dual_lr)
         losses.kl_dual_step(self.log_alpha_cov, kl_cov, cfg.epsilon_cov, cfg.dual_lr)
-
-        self.updates += 1
-        if self.updates % cfg.target_update_period == 0:
-            self.update_targets()
-        if not with_metrics:
-            return {}
-        metrics: dict[str, float] = {}
-        if lam is not None:
-            metrics.update(self._lambda_metrics(lam, v_ext[:-1, ..., 0] - v_bar, loss_lam))
-        metrics.update(
-            {
-                "critic/loss": loss_q.item(),
-                "critic/q_r_mean": q[..., 0].mean().item(),
-                "critic/q_c_mean": q[..., 1:].sum(-1).mean().item(),
-                "critic/target_r_mean": targets[..., 0].mean().item(),
-                "critic/retrace_c_mean": traces.mean().item(),
-                "mpo/temperature": self.log_temperature.exp().item(),
-                "mpo/temperature_penalty": self.log_temperature_penalty.exp().item(),
-                "mpo/kl_mean": kl_mean.item(),
-                "mpo/kl_cov": kl_cov.item(),
-                "mpo/alpha_mean": alpha_mean.item(),
-                "mpo/alpha_cov": alpha_cov.item(),
-                "mpo/kl_weights": _kl_from_uniform(weights[:, 0]).item(),
-                "mpo/q_policy_mean": q_policy.mean().item(),
-                "mpo/policy_loss": loss_policy.item(),
-                "mpo/std_mean": std.mean().item(),
-                "mpo/mean_abs": mean.abs().mean().item(),
-                "learner/updates": float(self.updates),
-            }
-        )
-        return metrics
 
     def _lambda_metrics(
         self, lam: torch.Tensor, margin: torch.Tensor, loss: torch.Tensor
@@ -269,6 +303,35 @@ class Learner:
             for name, value in state["duals"].items():
                 getattr(self, name).copy_(value.to(self.device))
         self.updates = int(state["updates"])
+
+
+def _compiled(fn: Callable) -> Callable:
+    """``fn`` through torch.compile, falling back to ``fn`` itself if compiling fails.
+
+    One graph for the forward pass of all three losses and, through AOTAutograd, their backward:
+    on a CPU an update is hundreds of small ops, and fusing them is where the time goes (the
+    compiled update ran 1.2–1.3× more updates per second here, bench/learner.py). Random draws
+    go through ATen's generator as in eager mode (``fallback_random``), so a seed gives the same
+    samples compiled or not.
+    """
+    import torch._inductor.config as inductor_config
+
+    inductor_config.fallback_random = True
+    compiled = torch.compile(fn, fullgraph=True)
+    state = {"fn": compiled}
+
+    def call(*args: Any) -> Any:
+        try:
+            return state["fn"](*args)
+        except Exception as e:  # a missing toolchain or an unsupported op: run eagerly
+            if state["fn"] is fn:
+                raise
+            print(f"torch.compile failed ({type(e).__name__}: {e}); running eagerly",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            state["fn"] = fn
+            return fn(*args)
+
+    return call
 
 
 def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:

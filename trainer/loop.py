@@ -23,7 +23,7 @@ import torch
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
 from trainer.config import TrainConfig
 from trainer.evaluate import evaluate
-from trainer.learner import METRICS_EVERY, Learner
+from trainer.learner import METRICS_EVERY, Learner, wants_compile
 from trainer.methods import get_method
 from trainer.recording import create_recorder
 from trainer.replay import SequenceReplay, Transitions
@@ -79,10 +79,13 @@ class Trainer:
             cfg.replay_size, env.obs_size, env.goal_size, env.action_size, env.n_costs,
             streams=cfg.actors, seed=cfg.seed,
         )  # fmt: skip
+        compile_update = wants_compile(cfg)
         self.learner = Learner(
             cfg, self.method, env.obs_size, env.goal_size, env.action_size, env.n_costs,
-            self.replay, self.device,
+            self.replay, self.device, compile_update,
         )  # fmt: skip
+        if compile_update:
+            self._print("learner: torch.compile on (the first update compiles it, 10-40 s once)")
         self.env_steps = 0
         self.learn_from = cfg.learning_starts  # env step at which updates start (or restart)
         self.update_base = 0  # learner updates done before learn_from

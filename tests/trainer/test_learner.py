@@ -2,10 +2,11 @@
 
 The learner fuses work for speed: the target critic's state part once for all sampled actions,
 both E-steps in one call, one fit to the summed E-step weights, Gaussian log-probs written out,
-inference mode for the target passes and one backward pass for the critic, policy and dual
+no autograd for the target passes and one backward pass for the critic, policy and dual
 losses. The reference below does each piece the plain way (torch.distributions, a critic call
 per sampled action set, one backward and optimiser step per loss, in the paper's order), so
-the two must move every parameter identically.
+the two must move every parameter identically — also when the learner's losses go through
+torch.compile (``compile="on"``), which fuses them into one graph.
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 import torch
 from torch.distributions import Normal
 
 from trainer import losses
 from trainer.actor import Actor
 from trainer.config import TrainConfig
-from trainer.learner import Learner
+from trainer.learner import Learner, _compiled
 from trainer.methods import get_method
 from trainer.replay import SequenceReplay
 
@@ -105,7 +107,8 @@ def _state(L: Learner) -> dict[str, torch.Tensor]:
     return out
 
 
-def test_learner_step_equals_the_plain_update():
+@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
+def test_learner_step_equals_the_plain_update(compiled: bool):
     steps = 3
     cfg = TrainConfig(**CFG)
     actor = Actor(cfg, seed=0)
@@ -116,6 +119,8 @@ def test_learner_step_equals_the_plain_update():
     args = (cfg, get_method(cfg), env.obs_size, env.goal_size, env.action_size, env.n_costs)
     fast = Learner(*args, replay, torch.device("cpu"))
     plain = copy.deepcopy(fast)
+    if compiled:  # what compile="on" does, after the copy (a compiled function is not copied)
+        fast._losses = _compiled(fast._losses)
     # give the policy a non-trivial std head so that σ's fit is exercised too
     with torch.no_grad():
         for L in (fast, plain):
