@@ -4,6 +4,7 @@ logs its keys, resumes where it stopped, and two actor processes fill the replay
 from __future__ import annotations
 
 import io
+import os
 import sqlite3
 import subprocess
 import sys
@@ -108,13 +109,39 @@ def test_two_actor_processes_fill_the_replay(tmp_path):
 
 
 def test_cli_rejects_bad_arguments_with_one_line():
-    for argv in (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"]):
+    bad = (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"], ["--compile", "x"])
+    for argv in bad:
         proc = subprocess.run(
             [sys.executable, "-m", "trainer", *argv], capture_output=True, text=True, timeout=60
         )
         assert proc.returncode == 2
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: --"), proc.stderr
+
+
+def test_compile_on_without_a_cpp_compiler_is_a_one_line_error(tmp_path):
+    # PATH without any compiler: torch.compile's CPU backend could not build its kernels.
+    env = {**os.environ, "PATH": str(tmp_path)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "trainer", "--compile", "on", "--data-dir", str(tmp_path)],
+        capture_output=True, text=True, timeout=120, env=env,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (
+        "error: --compile: on needs a C++ compiler (g++) for torch.compile; none found"
+    )
+
+
+def test_compile_auto_is_on_for_long_runs_only(monkeypatch):
+    import shutil
+
+    from trainer.learner import wants_compile
+
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}")
+    assert wants_compile(TrainConfig(steps=50_000)) and not wants_compile(TrainConfig(steps=300))
+    assert not wants_compile(TrainConfig(steps=50_000, compile="off"))
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert not wants_compile(TrainConfig(steps=200_000))  # auto without a compiler: eager
 
 
 def test_acting_policy_matches_the_torch_policy():
