@@ -7,8 +7,9 @@ sizes, all measured in this one run on this machine.
 The comparison, printed before the numbers: both learners update on 128 transitions per
 gradient step (ours: 32 sequences × 4 steps, the cartpole preset; SB3: batch_size 128), with
 policy 100-100 and critic 200-200 (SB3: its twin Q networks of that size), on the same number of
-torch threads (1 unless --threads). Per update ours also evaluates the target critic on 20
-sampled actions at each of the 160 states (MPO's E-step and the Retrace expectation), SAC on one.
+torch threads (1 unless --threads). Per update ours also evaluates the target critic on 10
+sampled actions (the preset's num_samples) at each of the 160 states (MPO's E-step and the
+Retrace expectation), SAC on one.
 Our updates are timed as the training loop runs them (metrics on every 10th update), with the
 losses compiled by torch.compile as long runs do (``--compile off``: eager; the compile itself
 happens in the warm-up, before any timing).
@@ -172,8 +173,11 @@ def main() -> None:
     cfg = TrainConfig(
         task="cartpole-swingup", method="constrained", device="cpu", compile=args.compile
     )
+    try:
+        compiled = wants_compile(cfg)
+    except ValueError as e:
+        p.error(f"--{e}")
     trainer = Trainer(cfg, tracker=None)  # sets 1 torch thread, as trainer processes use
-    compiled = wants_compile(cfg)
     torch.set_num_threads(args.threads)
     actor: Actor = trainer.actor  # type: ignore[assignment]
     batch = cfg.batch_size * cfg.seq_len
@@ -202,6 +206,7 @@ def main() -> None:
 
     learner = trainer.learner
     timed_steps(learner, 20)  # warm-up (and the compile, when on)
+    compiled = learner.compiled is not None and learner.compiled.active  # False after a fallback
 
     def ours(sec: float) -> tuple[int, float]:
         return _timed(lambda: timed_steps(learner, 10), sec, 10)
@@ -224,7 +229,7 @@ def main() -> None:
         "policy_hidden": list(cfg.policy_hidden),
         "critic_hidden": list(cfg.critic_hidden),
         "threads": args.threads,
-        "compiled": compiled,
+        "compiled": compiled,  # the compiled losses were in use when timed
     }
     print(f"learner: {ups:.1f} updates/s; acting loop {env_sps:.0f} steps/s; raw {raw:.0f}/s")
     if sb3_ups is not None:

@@ -60,7 +60,7 @@ CPU_DEPARTURES: dict[str, str] = {
     "actors": "1 instead of Table IV's 32/100 actors: the machine has 2 cores",
     "epsilon_mean": "5e-2 on cartpole (probe notes: larger mean steps learn faster on one actor)",
     "num_samples": "10 on cartpole instead of Acme's 20 (the paper gives no number): the target "
-    "critic on the sampled actions is the bulk of an update, and 10 samples ran 1.3x more updates "
+    "critic on the sampled actions is the bulk of an update, and 10 samples ran 1.2x more updates "
     "per second here with an equal learning curve to 60k steps (one seed, README)",
     "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
     "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "

@@ -16,6 +16,7 @@ update.
 from __future__ import annotations
 
 import copy
+import os
 import shutil
 import sys
 import time
@@ -37,7 +38,7 @@ METRICS_EVERY = 10
 def wants_compile(cfg: TrainConfig) -> bool:
     """Whether the run compiles its loss computation; ``compile="on"`` without a C++ compiler
     (which torch.compile's CPU backend needs) is a ValueError naming the option."""
-    have_compiler = any(shutil.which(c) for c in ("g++", "c++", "clang++"))
+    have_compiler = shutil.which(os.environ.get("CXX", "g++")) is not None  # what Inductor runs
     if cfg.compile == "on" and not have_compiler:
         raise ValueError("compile: on needs a C++ compiler (g++) for torch.compile; none found")
     if cfg.compile == "auto":
@@ -57,6 +58,7 @@ class Learner:
         replay: SequenceReplay,
         device: torch.device,
         compile_update: bool = False,
+        on_compile_fail: Callable[[str], None] | None = None,
     ) -> None:
         self.cfg, self.method, self.replay, self.device = cfg, method, replay, device
         self.lam_min, self.lam_max = losses.lambda_bounds(cfg.lambda_epsilon, cfg.lambda_min)
@@ -87,8 +89,10 @@ class Learner:
         self._policy_params = list(self.policy.parameters())
         self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
         self._head_weights = torch.tensor([1.0] + [cfg.cost_loss_weight] * n_costs, device=device)
+        self.compiled: CompiledLosses | None = None
         if compile_update:
-            self._losses = _compiled(self._losses)
+            self.compiled = CompiledLosses(self._losses, on_compile_fail)
+            self._losses = self.compiled
 
     # --- helpers ------------------------------------------------------------------------------
     def _batch(self) -> dict[str, torch.Tensor]:
@@ -140,8 +144,8 @@ class Learner:
                 "mpo/temperature_penalty": self.log_temperature_penalty.exp().item(),
                 "mpo/kl_mean": kl_mean.item(),
                 "mpo/kl_cov": kl_cov.item(),
-                "mpo/alpha_mean": self.log_alpha_mean.exp().item(),
-                "mpo/alpha_cov": self.log_alpha_cov.exp().item(),
+                "mpo/alpha_mean": aux["alpha_mean"].item(),
+                "mpo/alpha_cov": aux["alpha_cov"].item(),
                 "mpo/kl_weights": _kl_from_uniform(aux["weights"][:, 0]).item(),
                 "mpo/q_policy_mean": aux["q_policy"].mean().item(),
                 "mpo/policy_loss": loss_policy.item(),
@@ -192,7 +196,7 @@ class Learner:
         feat = self.critic.state_features(x)
         q = self.critic.q_from_features(feat, b["action"])
         loss_q = losses.critic_loss(q, targets, self._head_weights)
-        lam = None
+        lam = loss_lam = None
         loss_critic = loss_q
         if method.uses_lambda:
             assert v_bar is not None
@@ -224,12 +228,14 @@ class Learner:
         alpha_mean, alpha_cov = self.log_alpha_mean.exp(), self.log_alpha_cov.exp()
         loss_policy = -fit + alpha_mean * kl_mean + alpha_cov * kl_cov  # Eq. 11 as a penalty
 
+        # What the dual steps and the metrics read, detached: nothing flows back through them.
         aux = dict(
             lam=lam, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
-            loss_lam=loss_lam if lam is not None else None, loss_q=loss_q, q=q, targets=targets,
-            traces=traces, kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy,
-            std=std, mean=mean,
+            loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
+            kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy, std=std,
+            mean=mean, alpha_mean=alpha_mean, alpha_cov=alpha_cov,
         )  # fmt: skip
+        aux = {k: None if v is None else v.detach() for k, v in aux.items()}
         return loss_critic, loss_policy, loss_temp, aux
 
     def _apply(self, kl_mean: torch.Tensor, kl_cov: torch.Tensor) -> None:
@@ -305,33 +311,49 @@ class Learner:
         self.updates = int(state["updates"])
 
 
-def _compiled(fn: Callable) -> Callable:
-    """``fn`` through torch.compile, falling back to ``fn`` itself if compiling fails.
+class CompiledLosses:
+    """A loss function through torch.compile, falling back to the function itself if compiling
+    fails (a missing toolchain, an op the compiler does not support).
 
     One graph for the forward pass of all three losses and, through AOTAutograd, their backward:
-    on a CPU an update is hundreds of small ops, and fusing them is where the time goes (the
-    compiled update ran 1.2–1.3× more updates per second here, bench/learner.py). Random draws
-    go through ATen's generator as in eager mode (``fallback_random``), so a seed gives the same
-    samples compiled or not.
+    on a CPU an update is hundreds of small ops, and fusing them is where the time goes (about
+    1.2× more updates per second here, bench/learner.py). The backward is compiled on the first
+    call too (not lazily inside ``backward()``), so that a failure to compile it is caught here.
+    Random draws go through ATen's generator as in eager mode (``fallback_random``): a seed gives
+    the same samples compiled or not.
     """
-    import torch._inductor.config as inductor_config
 
-    inductor_config.fallback_random = True
-    compiled = torch.compile(fn, fullgraph=True)
-    state = {"fn": compiled}
+    def __init__(self, fn: Callable, on_fail: Callable[[str], None] | None = None) -> None:
+        self.eager, self.on_fail = fn, on_fail
+        self.compiled = torch.compile(fn, fullgraph=True, options={"fallback_random": True})
+        self.failure: str | None = None
+        self._calls = 0
 
-    def call(*args: Any) -> Any:
+    @property
+    def active(self) -> bool:
+        """True while the compiled function is in use (False after a fallback)."""
+        return self.failure is None
+
+    def __call__(self, *args: Any) -> Any:
+        if self.failure is not None:
+            return self.eager(*args)
         try:
-            return state["fn"](*args)
-        except Exception as e:  # a missing toolchain or an unsupported op: run eagerly
-            if state["fn"] is fn:
-                raise
-            print(f"torch.compile failed ({type(e).__name__}: {e}); running eagerly",
-                  file=sys.stderr, flush=True)  # fmt: skip
-            state["fn"] = fn
-            return fn(*args)
+            if self._calls == 0:
+                import torch._functorch.config as functorch_config
 
-    return call
+                with functorch_config.patch(force_non_lazy_backward_lowering=True):
+                    out = self.compiled(*args)
+            else:
+                out = self.compiled(*args)
+        except Exception as e:
+            first = (str(e).strip().splitlines() or [""])[0]
+            self.failure = f"{type(e).__name__}: {first}"[:300]  # one line for logs and events
+            print(f"torch.compile failed ({self.failure}); running eagerly", file=sys.stderr)
+            if self.on_fail is not None:
+                self.on_fail(self.failure)
+            return self.eager(*args)
+        self._calls += 1
+        return out
 
 
 def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:

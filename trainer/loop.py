@@ -82,7 +82,7 @@ class Trainer:
         compile_update = wants_compile(cfg)
         self.learner = Learner(
             cfg, self.method, env.obs_size, env.goal_size, env.action_size, env.n_costs,
-            self.replay, self.device, compile_update,
+            self.replay, self.device, compile_update, self._compile_failed,
         )  # fmt: skip
         if compile_update:
             self._print("learner: torch.compile on (the first update compiles it, 10-40 s once)")
@@ -269,6 +269,11 @@ class Trainer:
 
     def _on_signal(self, signum: int, frame: Any) -> None:
         self._stop = True
+
+    def _compile_failed(self, reason: str) -> None:
+        """The learner fell back to eager mode: say so in the run's events, not only stderr."""
+        if self.tracker is not None:
+            self.tracker.log_event("warning", {"message": f"torch.compile failed: {reason}"})
 
     def _print(self, line: str) -> None:
         print(line, file=self.out, flush=True)

@@ -12,6 +12,8 @@ torch.compile (``compile="on"``), which fuses them into one graph.
 from __future__ import annotations
 
 import copy
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -21,7 +23,7 @@ from torch.distributions import Normal
 from trainer import losses
 from trainer.actor import Actor
 from trainer.config import TrainConfig
-from trainer.learner import Learner, _compiled
+from trainer.learner import CompiledLosses, Learner
 from trainer.methods import get_method
 from trainer.replay import SequenceReplay
 
@@ -107,7 +109,14 @@ def _state(L: Learner) -> dict[str, torch.Tensor]:
     return out
 
 
-@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
+needs_cxx = pytest.mark.skipif(
+    shutil.which(os.environ.get("CXX", "g++")) is None, reason="torch.compile needs a C++ compiler"
+)
+
+
+@pytest.mark.parametrize(
+    "compiled", [False, pytest.param(True, marks=needs_cxx)], ids=["eager", "compiled"]
+)
 def test_learner_step_equals_the_plain_update(compiled: bool):
     steps = 3
     cfg = TrainConfig(**CFG)
@@ -119,27 +128,38 @@ def test_learner_step_equals_the_plain_update(compiled: bool):
     args = (cfg, get_method(cfg), env.obs_size, env.goal_size, env.action_size, env.n_costs)
     fast = Learner(*args, replay, torch.device("cpu"))
     plain = copy.deepcopy(fast)
-    if compiled:  # what compile="on" does, after the copy (a compiled function is not copied)
-        fast._losses = _compiled(fast._losses)
+    eager = copy.deepcopy(fast)
+    if compiled:  # what compile="on" does, after the copies (a compiled function is not copied)
+        fast.compiled = fast._losses = CompiledLosses(fast._losses)
     # give the policy a non-trivial std head so that σ's fit is exercised too
     with torch.no_grad():
-        for L in (fast, plain):
+        for L in (fast, plain, eager):
             L.policy.std.weight.copy_(
                 torch.linspace(-0.5, 0.5, L.policy.std.weight.numel()).view_as(L.policy.std.weight)
             )
-    _sgd(fast)
-    _sgd(plain)
+    for L in (fast, plain, eager):
+        _sgd(L)
     before = {k: v.clone() for k, v in _state(fast).items()}
     rng = np.random.default_rng(1)
     for k in range(steps):
         replay.rng = np.random.default_rng(rng.integers(1 << 30))
         batch = {k2: torch.from_numpy(v.copy()) for k2, v in replay.sample(8, 3).items()}
-        fast._batch = lambda b=batch: b  # the same sequences for both
+        fast._batch = eager._batch = lambda b=batch: b  # the same sequences for all
         torch.manual_seed(100 + k)
-        metrics = fast.step(with_metrics=k == steps - 1)
+        with torch._dynamo.config.patch(error_on_recompile=True):  # one trace serves every update
+            metrics = fast.step(with_metrics=k == steps - 1)
         torch.manual_seed(100 + k)
         reference_step(plain, batch)
+        torch.manual_seed(100 + k)
+        eager_metrics = eager.step(with_metrics=k == steps - 1)
     assert metrics["learner/updates"] == steps
+    if compiled:
+        assert fast.compiled.active  # it ran compiled, not through the eager fallback
+        assert fast.compiled.failure is None
+    # every logged metric (duals before their step, λ statistics, KLs…) as the eager learner's
+    assert metrics.keys() == eager_metrics.keys()
+    for key, value in metrics.items():
+        assert value == pytest.approx(eager_metrics[key], rel=1e-4, abs=1e-5), key
     moved = 0
     for name, value in _state(fast).items():
         # atol 1e-5: float32 sums differ in the last bits with the thread count; every value
@@ -175,3 +195,19 @@ def test_replay_rows_hold_every_field_of_the_transition():
     np.testing.assert_array_equal(b["costs"], np.stack([4 * step, 5 * step], -1))
     np.testing.assert_array_equal(b["next_obs"][:-1], b["obs"][1:])  # consecutive steps
     assert len({tuple(e) for e in (step // 20).T.tolist()} - {(k,) * 4 for k in range(3)}) == 0
+
+
+def test_compiled_losses_fall_back_to_eager_when_compiling_fails():
+    # fullgraph=True cannot trace a branch on a tensor's value: compiling raises, and the
+    # wrapper must return the eager result, record why, and report it once.
+    def losses_fn(x: torch.Tensor) -> torch.Tensor:
+        return x * 2 if x.sum().item() > 0 else x - 1
+
+    reasons: list[str] = []
+    fn = CompiledLosses(losses_fn, on_fail=reasons.append)
+    x = torch.ones(3)
+    torch.testing.assert_close(fn(x), x * 2)
+    assert not fn.active and fn.failure is not None and "\n" not in fn.failure
+    assert reasons == [fn.failure]
+    torch.testing.assert_close(fn(-x), -x - 1)  # eager from then on, no second report
+    assert len(reasons) == 1
