@@ -73,6 +73,25 @@ def specs(
     return out
 
 
+LEARNER_KEYS = (
+    "num_samples", "batch_size", "seq_len", "policy_lr", "critic_lr", "epsilon_mean",
+    "retrace", "cost_loss_weight", "compile",
+)  # fmt: skip
+"""Hyperparameters the table is labelled with: presets change between sittings."""
+
+
+def learner_config(configs: list[dict]) -> dict:
+    """The runs' values of LEARNER_KEYS; a key whose value differs between runs lists them all
+    (keys a run's config predates are left out)."""
+    out: dict = {}
+    for key in LEARNER_KEYS:
+        values = [c[key] for c in configs if key in c]
+        if values:
+            unique = list(dict.fromkeys(map(json.dumps, values)))
+            out[key] = values[0] if len(unique) == 1 else [json.loads(u) for u in unique]
+    return out
+
+
 def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float) -> dict:
     result: dict = {}
     per_run = []
@@ -95,9 +114,11 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
             cell["eval_steps"] = [e[f"eval/{proto}/reward_full"]["step"] for _, e in evals]
             table[method] = cell
         result[proto] = table
+    configs = []
     for s in all_specs:
         e = summaries[s.key]
         run = book.store.get_run(book.run_id(s))
+        configs.append(run.config or {})
         per_run.append(
             {
                 "run": s.key,
@@ -139,6 +160,7 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
             "wall_s": sum(r["wall_s"] or 0 for r in per_run),
             "invocation_wall_s": round(wall_s, 1),
             "command": command,
+            "learner_config": learner_config(configs),
             "protocol": "top level: sampled actions (the paper's); policy_mean: the policy mean",
             "cost": "actuator force |gear·u| in N (gear 10), the L2 norm of the force vector",
             "paper": {
@@ -190,6 +212,10 @@ def markdown(res: dict) -> str:
         "Cost: actuator force |gear·u| (N). Each cell: average per-step reward / penalty of the "
         "last evaluation (5 episodes unless the command says otherwise), mean over seeds. "
         f"Machine time: {res['wall_s'] / 3600:.1f} h of runs, two side by side on 2 cores.",
+        "",
+        "Learner settings of these runs (the cartpole preset at the time): "
+        + ", ".join(f"{k} {v}" for k, v in res.get("learner_config", {}).items())
+        + ".",
         "",
     ]
     if res.get("supplementary"):
