@@ -306,6 +306,12 @@ def main() -> None:
     if not a.report:
         book.run_all(all_specs, a.parallel)
     res = report(book, all_specs, command, time.time() - start)
+    previous = HERE / "table1_cartpole.json"
+    if a.report and previous.exists():
+        # --report only re-tabulates stored runs: keep the command that trained them
+        old = json.loads(previous.read_text())
+        res.update(command=old["command"], invocation_wall_s=old.get("invocation_wall_s"))
+        res["tabulated_by"] = command
     (HERE / "table1_cartpole.json").write_text(json.dumps(res, indent=2) + "\n")
     (HERE / "table1_cartpole.md").write_text(markdown(res))
     print(markdown(res))
