@@ -307,9 +307,9 @@ def main() -> None:
         book.run_all(all_specs, a.parallel)
     res = report(book, all_specs, command, time.time() - start)
     previous = HERE / "table1_cartpole.json"
-    if a.report and previous.exists():
-        # --report only re-tabulates stored runs: keep the command that trained them
-        old = json.loads(previous.read_text())
+    old = json.loads(previous.read_text()) if a.report and previous.exists() else {}
+    if old.get("target_steps") == res["target_steps"]:
+        # --report only re-tabulates the stored runs: keep the command that trained them
         res.update(command=old["command"], invocation_wall_s=old.get("invocation_wall_s"))
         res["tabulated_by"] = command
     (HERE / "table1_cartpole.json").write_text(json.dumps(res, indent=2) + "\n")
