@@ -205,7 +205,8 @@ def markdown(res: dict) -> str:
     lines = [
         "# Table I, cartpole swing-up (measured here)",
         "",
-        f"Command: `{res['command']}`",
+        f"Command: `{res['command']}`"
+        + (f" (tabulated again by `{res['tabulated_by']}`)" if res.get("tabulated_by") else ""),
         "",
         f"Seeds per method: {res['seeds']}; evaluated at ≥ {res['steps']} env steps of "
         f"{res['target_steps']} planned; all runs finished: {res['finished']}. "
