@@ -148,13 +148,15 @@ def start_sb3(env, cfg, threads: int):
 
 
 def main() -> None:
+    from trainer.config import COMPILE_MODES  # torch-free: the options come from the config
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="short measurements (within 45 s)")
     p.add_argument("--seconds", type=float, default=None, help="seconds per measurement")
     p.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
     p.add_argument("--threads", type=int, default=1, help="torch threads for both learners")
     p.add_argument(
-        "--compile", default="auto", choices=("auto", "on", "off"),
+        "--compile", default="auto", choices=COMPILE_MODES,
         help="the trainer's compile option (auto: on, as in runs of >= 50k steps)",
     )  # fmt: skip
     args = p.parse_args()

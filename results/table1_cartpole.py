@@ -85,10 +85,12 @@ def learner_config(configs: list[dict]) -> dict:
     (keys a run's config predates are left out)."""
     out: dict = {}
     for key in LEARNER_KEYS:
-        values = [c[key] for c in configs if key in c]
-        if values:
-            unique = list(dict.fromkeys(map(json.dumps, values)))
-            out[key] = values[0] if len(unique) == 1 else [json.loads(u) for u in unique]
+        unique: list = []
+        for value in (c[key] for c in configs if key in c):
+            if value not in unique:
+                unique.append(value)
+        if unique:
+            out[key] = unique[0] if len(unique) == 1 else unique
     return out
 
 

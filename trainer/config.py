@@ -10,7 +10,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from trainer.task_specs import TASK_SPECS, TaskSpec, get_spec
 
@@ -89,6 +96,14 @@ COMPILE_MODES = ("auto", "on", "off")
 COMPILE_AUTO_MIN_STEPS = 50_000
 """``compile="auto"`` compiles runs of at least this many env steps: the compile takes 10–40 s
 once, which a shorter run does not win back"""
+
+_CHOICES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "task": ("task", tuple(sorted(TASK_SPECS))),
+    "method": ("method", METHODS),
+    "device": ("device", DEVICES),
+    "compile": ("compile mode", COMPILE_MODES),
+}
+"""Fields with a fixed set of values: the name their error uses, and the values allowed."""
 
 
 class TrainConfig(BaseModel):
@@ -210,32 +225,12 @@ class TrainConfig(BaseModel):
             data = {**preset, **given}
         return data
 
-    @field_validator("task")
+    @field_validator("task", "method", "device", "compile")
     @classmethod
-    def _known_task(cls, v: str) -> str:
-        if v not in TASK_SPECS:
-            raise ValueError(f"unknown task {v!r}; allowed: {', '.join(sorted(TASK_SPECS))}")
-        return v
-
-    @field_validator("method")
-    @classmethod
-    def _known_method(cls, v: str) -> str:
-        if v not in METHODS:
-            raise ValueError(f"unknown method {v!r}; allowed: {', '.join(METHODS)}")
-        return v
-
-    @field_validator("device")
-    @classmethod
-    def _known_device(cls, v: str) -> str:
-        if v not in DEVICES:
-            raise ValueError(f"unknown device {v!r}; allowed: {', '.join(DEVICES)}")
-        return v
-
-    @field_validator("compile")
-    @classmethod
-    def _known_compile(cls, v: str) -> str:
-        if v not in COMPILE_MODES:
-            raise ValueError(f"unknown compile mode {v!r}; allowed: {', '.join(COMPILE_MODES)}")
+    def _one_of(cls, v: str, info: ValidationInfo) -> str:
+        label, allowed = _CHOICES[info.field_name]
+        if v not in allowed:
+            raise ValueError(f"unknown {label} {v!r}; allowed: {', '.join(allowed)}")
         return v
 
     @field_validator(

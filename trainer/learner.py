@@ -327,7 +327,7 @@ class CompiledLosses:
         self.eager, self.on_fail = fn, on_fail
         self.compiled = torch.compile(fn, fullgraph=True, options={"fallback_random": True})
         self.failure: str | None = None
-        self._calls = 0
+        self._traced = False  # the first call traces and compiles, the backward included
 
     @property
     def active(self) -> bool:
@@ -338,7 +338,7 @@ class CompiledLosses:
         if self.failure is not None:
             return self.eager(*args)
         try:
-            if self._calls == 0:
+            if not self._traced:
                 import torch._functorch.config as functorch_config
 
                 with functorch_config.patch(force_non_lazy_backward_lowering=True):
@@ -352,7 +352,7 @@ class CompiledLosses:
             if self.on_fail is not None:
                 self.on_fail(self.failure)
             return self.eager(*args)
-        self._calls += 1
+        self._traced = True
         return out
 
 
