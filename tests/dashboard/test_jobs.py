@@ -90,6 +90,7 @@ def test_launch_tiny_job_and_watch_it_live(page, jobs_api: httpx.Client) -> None
     row.wait_for(timeout=3000)
     job = jobs_api.get("/api/jobs", params={"run_id": run_id}).json()["data"][0]
     assert job["config"]["steps"] == 300 and job["config"]["policy_hidden"] == [32, 32]
+    assert job["config"]["retrace"] is False  # a boolean left unset: cartpole's preset, not True
     assert row.get_attribute("data-job-state") in ("queued", "running")
 
     row.locator(f'a[href="/runs/{run_id}"]').first.click()

@@ -35,6 +35,11 @@ describe("buildLaunch", () => {
     const req = buildLaunch(specs, { task: "cartpole-swingup", steps: "300", seed: "2", policy_hidden: "32, 32", alpha: "" }, all);
     expect(req).toEqual({ config: { task: "cartpole-swingup", steps: 300, seed: 2, policy_hidden: [32, 32] } });
   });
+  it("a boolean left unset is not sent (the task preset decides); set, it is", () => {
+    expect(buildLaunch(specs, { steps: "300", record_rollouts: "" }, all)).toEqual({ config: { steps: 300 } });
+    expect(buildLaunch(specs, { record_rollouts: "false" }, all)).toEqual({ config: { record_rollouts: false } });
+    expect(buildLaunch(specs, { record_rollouts: "true" }, all)).toEqual({ config: { record_rollouts: true } });
+  });
   it("several seeds or α values make a sweep over their product", () => {
     const req = buildLaunch(specs, { method: "fixed-penalty", alpha: "0.001, 0.0003", seed: "0-3", target_range: "0.1, 0.5" }, all);
     expect(req.base).toEqual({ method: "fixed-penalty", target_range: [0.1, 0.5] });

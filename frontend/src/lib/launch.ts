@@ -114,8 +114,8 @@ function numberOrText(s: string): unknown {
 /** One field's typed text → its values (several for a sweep), or nothing to send. */
 export function parseField(spec: FieldSpec, text: string): unknown[] | undefined {
   const t = text.trim();
+  if (t === "") return undefined; // left empty: the task's preset (or the config default) applies
   if (spec.kind === "bool") return [t === "true"];
-  if (t === "") return undefined;
   if (spec.name === "seed") return parseSeeds(t);
   if (spec.kind === "pair" || spec.kind === "list") {
     const parts = splitList(t.replace(/^\[|\]$/g, "")).map(numberOrText);

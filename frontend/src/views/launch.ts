@@ -69,12 +69,15 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
   const fieldUi = (spec: FieldSpec): FieldUi => {
     const id = `f-${spec.name}`;
     const choices = spec.name === "task" && tasks.length ? tasks.map((t) => t.name) : spec.choices;
-    const initial = PREFILLED.includes(spec.name) || choices || spec.kind === "bool" ? defaultText(spec.default) : "";
+    const initial = PREFILLED.includes(spec.name) || choices ? defaultText(spec.default) : "";
     let input: HTMLInputElement | HTMLSelectElement;
     if (choices) {
       input = h("select", { id, name: spec.name }, choices.map((c) => h("option", { value: c, selected: c === initial }, c)));
     } else if (spec.kind === "bool") {
-      input = h("input", { id, name: spec.name, type: "checkbox", checked: spec.default === true });
+      // Unset by default, like an empty text field: the task's preset decides (a checkbox
+      // always sent its schema default, so a cartpole job from here ran with Retrace on).
+      const options: [string, string][] = [["", `preset (default ${defaultText(spec.default)})`], ["true", "on"], ["false", "off"]];
+      input = h("select", { id, name: spec.name }, options.map(([v, label]) => h("option", { value: v }, label)));
     } else {
       input = h("input", { id, name: spec.name, type: "text", value: initial, autocomplete: "off", spellcheck: false,
         placeholder: spec.kind === "pair" ? "lo, hi" : spec.default === null ? "" : `default ${defaultText(spec.default)}` });
@@ -94,7 +97,7 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
     return ui;
   };
 
-  const textOf = (ui: FieldUi) => (ui.input instanceof HTMLInputElement && ui.input.type === "checkbox" ? String(ui.input.checked) : ui.input.value);
+  const textOf = (ui: FieldUi) => ui.input.value;
   const value = (name: string) => (fields.get(name) ? textOf(fields.get(name)!) : "");
 
   const groupEls = GROUPS.map((g) => {
