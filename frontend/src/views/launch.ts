@@ -76,7 +76,7 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
     } else if (spec.kind === "bool") {
       // Unset by default, like an empty text field: the task's preset decides (a checkbox
       // always sent its schema default, so a cartpole job from here ran with Retrace on).
-      const options: [string, string][] = [["", `preset (default ${defaultText(spec.default)})`], ["true", "on"], ["false", "off"]];
+      const options: [string, string][] = [["", "task preset"], ["true", "on"], ["false", "off"]];
       input = h("select", { id, name: spec.name }, options.map(([v, label]) => h("option", { value: v }, label)));
     } else {
       input = h("input", { id, name: spec.name, type: "text", value: initial, autocomplete: "off", spellcheck: false,
