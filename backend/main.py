@@ -14,6 +14,7 @@ from backend.frontend import mount_frontend
 from backend.jobs.runtime import JobsRuntime
 from backend.live import LiveHub
 from backend.settings import Settings
+from backend.warmup import warm_routes
 from storage import Store
 
 
@@ -25,9 +26,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     jobs = JobsRuntime(settings, store)
 
     @asynccontextmanager
-    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await hub.start()
         jobs.start()
+        await warm_routes(app)
         try:
             yield
         finally:

@@ -5,8 +5,11 @@ Workload: 50 runs × 4 metrics × 10,000 points each (2M points), written throug
   render_ms            time from navigation to every chart of Compare drawn with its data, for
                        the 50 runs and the 4 metrics: what a user opens after "select all →
                        Compare" (10 seeds of 5 methods, so Compare shows a seed band per method).
-                       Median of REPEATS fresh page loads; the first (cold server cache) is
-                       reported as render_cold_ms. render_run_ms is the same for one run's page.
+                       Median of REPEATS page loads. render_cold_ms: the same right after a
+                       server restart (its series cache empty), coming from the Runs table.
+                       render_first_launch_ms: the very first page a just-launched Chromium
+                       loads, on a just-started server (Chromium's own start-up included).
+                       render_run_ms is the same as render_ms for one run's page.
   live_latency_p95_ms  p95 over LIVE_POINTS points of the delay from the POST that stores a point
                        of an open run page's metric to the chart drawing that step.
 
@@ -141,9 +144,9 @@ def main() -> int:
         print("bench/dashboard.py: build the dashboard first (cd frontend && npm run build)", file=sys.stderr)  # fmt: skip
         return 2
     with tempfile.TemporaryDirectory(prefix="anycost-bench-dash-") as tmp:
-        data = Path(tmp) / "data"
+        data, log_path = Path(tmp) / "data", Path(tmp) / "anycost-server.log"
         data.mkdir()
-        server = ServerProcess.start(data, log=Path(tmp) / "anycost-server.log")
+        server = ServerProcess.start(data, log=log_path)
         url = server.url
         try:
             with httpx.Client(base_url=url, timeout=120) as api:
@@ -159,11 +162,26 @@ def main() -> int:
                     ctx = browser.new_context(viewport={"width": 1280, "height": 800})
                     ctx.add_init_script(HOOK)
                     page = ctx.new_page()
-                    renders = [render_time(page, compare, KEYS) for _ in range(REPEATS + 1)]
-                    log(f"compare render ms (first cold): {[round(r) for r in renders]}")
+                    # The very first page of a just-launched Chromium, on a just-started server.
+                    first_launch = render_time(page, compare, KEYS)
+                    renders = [render_time(page, compare, KEYS) for _ in range(REPEATS)]
+                    log(f"compare render ms: first launch {first_launch:.0f}, then {[round(r) for r in renders]}")  # fmt: skip
                     run_renders = [render_time(page, run_page, KEYS) for _ in range(REPEATS)]
                     log(f"run page render ms: {[round(r) for r in run_renders]}")
                     lat = live_latencies(page, api, run_page, ids[-1], KEYS[0])
+                    # Cold series cache: the server restarts (same data and port) and the user
+                    # comes from the Runs table to Compare, as after "select all → Compare".
+                    page.goto("about:blank")
+                    server.stop(grace=30)
+                    server = ServerProcess.start(data, port=server.port, log=log_path)
+                    page.goto(f"{url}/runs")
+                    page.wait_for_function(
+                        "() => document.querySelectorAll('.runs-table tbody tr[data-run-id]')"
+                        f".length === {RUNS}",
+                        timeout=30_000,
+                    )
+                    cold = render_time(page, compare, KEYS)
+                    log(f"compare render ms after a server restart (cold series cache): {cold:.0f}")
                     browser.close()
         finally:
             server.stop(grace=30)
@@ -173,8 +191,9 @@ def main() -> int:
     result = {
         "view": f"compare: {RUNS} runs x {len(KEYS)} charts (seed bands by method)",
         "points_stored": RUNS * len(KEYS) * POINTS,
-        "render_ms": round(statistics.median(renders[1:]), 1),
-        "render_cold_ms": round(renders[0], 1),
+        "render_ms": round(statistics.median(renders), 1),
+        "render_cold_ms": round(cold, 1),
+        "render_first_launch_ms": round(first_launch, 1),
         "render_run_ms": round(statistics.median(run_renders), 1),
         "live_latency_p50_ms": round(statistics.median(lat), 1),
         "live_latency_p95_ms": round(p95, 1),

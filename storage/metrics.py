@@ -14,7 +14,7 @@ from sqlalchemy import Connection, case, func, insert, select, text
 from sqlalchemy.dialects import postgresql, sqlite
 
 from storage import models
-from storage.downsample import minmax_indices
+from storage.downsample import minmax_indices_many
 from storage.errors import InvalidBatch, NotFound
 from storage.series import Series, encode_values, pack, unpack, value_text
 from storage.series_cache import Cached, SeriesCache, extend
@@ -194,24 +194,41 @@ def _keys_of(conn: Connection, run_id: int) -> list[str]:
     return list(conn.execute(select(L.c.key).where(L.c.run_id == run_id)).scalars())
 
 
-def series_json(s: Series, x: str, max_points: int | None) -> dict[str, Any]:
-    """One series as JSON columns, downsampled on `x` to at most `max_points` points."""
-    steps, values, walls = s.steps, s.values, s.wall_times
+def _along(s: Series, x: str) -> Series:
+    """The series in the order of its x axis (wall times can go back, e.g. after a resume)."""
+    walls = s.wall_times
     if x == "wall_time" and len(walls) > 1 and not (walls[1:] >= walls[:-1]).all():
         order = np.argsort(walls, kind="stable")
-        steps, values, walls = steps[order], values[order], walls[order]
-    xs = walls if x == "wall_time" else steps
-    downsampled = max_points is not None and len(xs) > max_points
-    if downsampled:
-        keep = minmax_indices(xs, values, max_points)
-        steps, values, walls = steps[keep], values[keep], walls[keep]
-    return {
-        "step": steps.tolist(),
-        "value": encode_values(values),
-        "wall_time": walls.tolist(),
-        "count": len(s),
-        "downsampled": downsampled,
-    }
+        return Series(s.steps[order], s.values[order], walls[order])
+    return s
+
+
+def many_series_json(series: list[Series], x: str, max_points: int | None) -> list[dict[str, Any]]:
+    """Each series as JSON columns, downsampled on `x` to at most `max_points` points; the
+    downsampling of all of them is done at once (minmax_indices_many)."""
+    ordered = [_along(s, x) for s in series]
+    if max_points is None:
+        keeps = [None] * len(ordered)
+    else:
+        xs = [s.wall_times if x == "wall_time" else s.steps for s in ordered]
+        keeps = minmax_indices_many(
+            [(xv, s.values) for xv, s in zip(xs, ordered, strict=True)], max_points
+        )
+    out = []
+    for s, full, keep in zip(ordered, series, keeps, strict=True):
+        downsampled = keep is not None and len(keep) < len(s)
+        if downsampled:
+            s = Series(s.steps[keep], s.values[keep], s.wall_times[keep])
+        out.append(
+            {
+                "step": s.steps.tolist(),
+                "value": encode_values(s.values),
+                "wall_time": s.wall_times.tolist(),
+                "count": len(full),
+                "downsampled": downsampled,
+            }
+        )
+    return out
 
 
 def read_series(
@@ -230,8 +247,11 @@ def read_series(
         raise InvalidBatch("max_points must be at least 4", "max_points")
     run_ids = list(run_ids)
     out: dict[int, dict[str, dict[str, Any]]] = {r: {} for r in run_ids}
-    for (run_id, key), s in sorted(_load(conn, run_ids, keys, after_step, cache).items()):
-        out[run_id][key] = series_json(s, x, max_points)
+    loaded = sorted(_load(conn, run_ids, keys, after_step, cache).items())
+    for ((run_id, key), _), cols in zip(
+        loaded, many_series_json([s for _, s in loaded], x, max_points), strict=True
+    ):
+        out[run_id][key] = cols
     return out
 
 

@@ -53,3 +53,24 @@ def test_all_nan_bucket_keeps_its_ends(monkeypatch):
     monkeypatch.setattr(downsample, "_VECTORISED_MAX_POINTS", 10**6)
     got = downsample.minmax_indices(x, y, 80)
     np.testing.assert_array_equal(got, reference(x, y, 80))
+
+
+def test_many_series_at_once_keep_what_each_keeps_alone(monkeypatch):
+    """Compare downsamples 200 series in one call: the concatenated reductions must not let one
+    series' buckets leak into the next (short, NaN-laden, constant-x and long ones mixed)."""
+    rng = np.random.default_rng(7)
+    series = []
+    for n in (50, 3000, 1200, 5000, 400, 2500):
+        x = np.sort(rng.integers(0, 10 * n, n))
+        y = np.round(rng.standard_normal(n), 1)
+        y[rng.integers(0, n, n // 50)] = np.nan
+        series.append((x, y))
+    series.append((np.full(900, 7), rng.standard_normal(900)))  # every point at one step
+    monkeypatch.setattr(downsample, "_VECTORISED_MAX_POINTS", 4000)  # the 5000 one loops
+    together = downsample.minmax_indices_many(series, 400)
+    for (x, y), got in zip(series, together, strict=True):
+        np.testing.assert_array_equal(got, downsample.minmax_indices(x, y, 400))
+        want = reference(x, y, 400) if len(x) > 400 else np.arange(len(x))
+        if len(want) <= 400 and x[-1] > x[0]:
+            np.testing.assert_array_equal(got, want)
+        assert len(got) <= 400

@@ -180,10 +180,12 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     return Math.min(Math.max(Math.round(perChart), 200), 1000);
   };
 
-  const loadSeries = async () => {
+  const fetchSeries = () => api.metrics(ids, { keys, max_points: pointsPerChart() });
+
+  const loadSeries = async (pending?: ReturnType<typeof fetchSeries>) => {
     if (!keys.length) return renderAll();
     try {
-      const res = await api.metrics(ids, { keys, max_points: pointsPerChart() });
+      const res = await (pending ?? fetchSeries());
       for (const [rid, series] of Object.entries(res.runs)) {
         const cs = new CurveSet();
         cs.add(series);
@@ -197,6 +199,10 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   };
 
   const load = async () => {
+    // With the metric keys in the URL the series need nothing from the runs: both requests go
+    // out at once (a shared link or a refresh then waits for the slower one, not for the sum).
+    const early = keys.length ? fetchSeries() : null;
+    early?.catch(() => undefined); // awaited below, unless the runs request fails first
     // One request for every selected run (the run_ids filter), in the order they were selected.
     let page: Run[];
     try {
@@ -221,7 +227,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       groupBy = ["method", ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method")];
     }
     syncUrl();
-    await loadSeries();
+    await loadSeries(early ?? undefined);
   };
 
   void load();
