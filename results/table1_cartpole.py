@@ -41,10 +41,16 @@ def column(bound: float) -> str:
 
 
 def specs(
-    steps: int, seeds: int, eval_every: int, eval_episodes: int, extra_bounds: list[float] = ()
+    steps: int,
+    seeds: int,
+    eval_every: int,
+    eval_episodes: int,
+    extra_bounds: list[float] = (),
+    methods: tuple[str, ...] = METHODS,
 ) -> list[RunSpec]:
-    """One spec per (column, seed): the paper's three methods, then the extra bounds."""
-    columns = [(m, m, 0.9 if m == "constrained" else None, m) for m in METHODS]
+    """One spec per (column, seed): the paper's methods (all three unless `methods` picks some),
+    then the extra bounds."""
+    columns = [(m, m, 0.9 if m == "constrained" else None, m) for m in methods]
     columns += [(column(b), "constrained", b, f"constrained-r{b:g}") for b in extra_bounds]
     out = []
     for seed in range(seeds):
@@ -294,6 +300,14 @@ def main() -> None:
         "--extra-bounds", type=float, nargs="*", default=[], metavar="R",
         help="supplementary constrained columns at these per-step bounds (e.g. 0.6)",
     )  # fmt: skip
+    ap.add_argument(
+        "--methods", nargs="+", choices=METHODS, default=list(METHODS),
+        help="train only these of the paper's columns (a longer supplementary run, say)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--out", default="table1_cartpole", metavar="NAME",
+        help="write results/NAME.json and .md (default: %(default)s, the table the README cites)",
+    )  # fmt: skip
     ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
     a = ap.parse_args()
     if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0:
@@ -303,20 +317,25 @@ def main() -> None:
     if any(not 0 < b < 1 for b in a.extra_bounds):
         print("error: --extra-bounds: per-step bounds must lie in (0, 1)", file=sys.stderr)
         sys.exit(2)
-    all_specs = specs(a.steps, a.seeds, a.eval_every, a.eval_episodes, a.extra_bounds)
+    if not a.out.replace("_", "").replace("-", "").isalnum():
+        print("error: --out: a file name of letters, digits, '_' and '-'", file=sys.stderr)
+        sys.exit(2)
+    all_specs = specs(
+        a.steps, a.seeds, a.eval_every, a.eval_episodes, a.extra_bounds, tuple(a.methods)
+    )
     command = "uv run python results/table1_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
     if not a.report:
         book.run_all(all_specs, a.parallel)
     res = report(book, all_specs, command, time.time() - start)
-    previous = HERE / "table1_cartpole.json"
+    previous = HERE / f"{a.out}.json"
     old = json.loads(previous.read_text()) if a.report and previous.exists() else {}
     if old.get("target_steps") == res["target_steps"]:
         # --report only re-tabulates the stored runs: keep the command that trained them
         res.update(command=old["command"], invocation_wall_s=old.get("invocation_wall_s"))
         res["tabulated_by"] = command
-    (HERE / "table1_cartpole.json").write_text(json.dumps(res, indent=2) + "\n")
-    (HERE / "table1_cartpole.md").write_text(markdown(res))
+    previous.write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / f"{a.out}.md").write_text(markdown(res))
     print(markdown(res))
 
 
