@@ -19,7 +19,7 @@ import torch.multiprocessing as mp
 
 from trainer.config import TrainConfig
 from trainer.methods import get_method
-from trainer.networks import GaussianPolicy
+from trainer.networks import GaussianPolicy, Tanh
 from trainer.replay import Transitions
 from trainer.tasks import TaskEnv, make_env
 
@@ -68,8 +68,12 @@ class ActingPolicy:
                 self._layers.append(("linear", (_f64(m.weight).T.copy(), _f64(m.bias))))
             elif isinstance(m, torch.nn.LayerNorm):
                 self._layers.append(("norm", (_f64(m.weight), _f64(m.bias), m.eps)))
-            else:
-                self._layers.append(("tanh" if isinstance(m, torch.nn.Tanh) else "elu", ()))
+            elif isinstance(m, (Tanh, torch.nn.Tanh)):
+                self._layers.append(("tanh", ()))
+            elif isinstance(m, torch.nn.ELU):
+                self._layers.append(("elu", ()))
+            else:  # a layer the numpy replay does not know would silently act differently
+                raise TypeError(f"Actor cannot replay a {type(m).__name__} layer in numpy")
         p = self.policy
         # Mean and std heads side by side: one matrix product per step for both.
         self._heads = (

@@ -12,6 +12,22 @@ from torch import nn
 from torch.distributions import Independent, Normal
 
 
+def tanh(x: torch.Tensor) -> torch.Tensor:
+    """tanh(x) as 2·sigmoid(2x) − 1: the same function to float precision (≤ 2e-7 apart), in half
+    the time on CPU, where the vectorised tanh of ATen and of torch.compile's C++ kernels costs
+    twice their sigmoid. The critic applies it to the target critic's N sampled actions at every
+    state of the batch, the largest activations of an update (bench/learner.py: 1.1× updates/s
+    on cartpole's preset)."""
+    return torch.sigmoid(2.0 * x) * 2.0 - 1.0
+
+
+class Tanh(nn.Module):
+    """`tanh` above as a layer (no parameters: checkpoints are unchanged)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return tanh(x)
+
+
 def mlp(sizes: tuple[int, ...], first_norm: bool = True) -> nn.Sequential:
     """Linear layers with ELU after each; layer norm + tanh after the first (as in Acme).
 
@@ -21,7 +37,7 @@ def mlp(sizes: tuple[int, ...], first_norm: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(sizes, sizes[1:], strict=False)):
         layers.append(nn.Linear(a, b))
-        layers += [nn.LayerNorm(b), nn.Tanh()] if i == 0 and first_norm else [nn.ELU(inplace=True)]
+        layers += [nn.LayerNorm(b), Tanh()] if i == 0 and first_norm else [nn.ELU(inplace=True)]
     return nn.Sequential(*layers)
 
 
@@ -90,7 +106,7 @@ class Critic(nn.Module):
         self.q_norm = nn.LayerNorm(h0)
         self.q_torso = mlp(hidden, first_norm=False)
         self.q_heads = nn.Linear(hidden[-1], 1 + n_costs)  # ψ_r, ψ_c1..ψ_cK
-        self.lam_torso = nn.Sequential(nn.LayerNorm(h0), nn.Tanh(), mlp(hidden, first_norm=False))
+        self.lam_torso = nn.Sequential(nn.LayerNorm(h0), Tanh(), mlp(hidden, first_norm=False))
         self.lam_head = nn.Linear(hidden[-1], 1)  # ψ_λ
         # λ' starts at λ'_max everywhere (Sec. III-B).
         nn.init.zeros_(self.lam_head.weight)
@@ -104,8 +120,8 @@ class Critic(nn.Module):
     def q_from_features(self, feat: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Q values [..., 1 + n_costs] (reward first) for features broadcastable against actions.
 
-        In-place add and tanh: neither the action layer's output nor the norm's is needed by a
-        backward pass, and for N sampled actions these are the [N, ..., H] activations.
+        In-place add: the action layer's output is not needed by a backward pass, and for N
+        sampled actions these are the [N, ..., H] activations.
 
         The action is clipped to [-1, 1] first, as the environment clips what it executes: an
         out-of-bounds action has exactly the value of its clipped one. Without the clip the
@@ -113,7 +129,7 @@ class Critic(nn.Module):
         chases it: on cartpole swing-up |μ| averaged 2.8 (max 5.2) after 10k steps.
         """
         h = self.action_in(action.clamp(-1.0, 1.0)).add_(feat)
-        h = self.q_norm(h).tanh_()
+        h = tanh(self.q_norm(h))
         return self.q_heads(self.q_torso(h))
 
     def q(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from trainer import losses
+from trainer import losses, networks
 from trainer.networks import Critic
 
 torch.manual_seed(0)
@@ -214,13 +214,23 @@ def test_in_place_critic_layers_compute_the_plain_forward_and_gradients():
     lin = c.q_torso[0]
     expected = c.q_heads(torch.nn.functional.elu(lin(h)))
     got = critic.q(x, a)
-    torch.testing.assert_close(got, expected, rtol=0, atol=0)
+    # The critic's tanh is 2·sigmoid(2x) − 1 (faster on CPU): equal to float precision.
+    torch.testing.assert_close(got, expected, rtol=0, atol=2e-6)
     params = [p for n, p in critic.named_parameters() if not n.startswith("lam_")]
     g_got = torch.autograd.grad(got.sum(), params, allow_unused=True)
     g_exp = torch.autograd.grad(expected.sum(), params, allow_unused=True)
     for gg, ge in zip(g_got, g_exp, strict=True):
         if ge is not None:  # ELU's in-place backward reads its output: last-bit differences
             torch.testing.assert_close(gg, ge, rtol=1e-6, atol=1e-6)
+
+
+def test_network_tanh_is_torch_tanh_to_float_precision():
+    x = torch.cat([torch.linspace(-12, 12, 100_001), torch.tensor([-1e4, -88.0, 0.0, 88.0, 1e4])])
+    torch.testing.assert_close(networks.tanh(x), torch.tanh(x), rtol=0, atol=3e-7)
+    assert networks.tanh(torch.tensor([-float("inf"), float("inf")])).tolist() == [-1.0, 1.0]
+    y = torch.linspace(-5, 5, 1001, requires_grad=True)
+    (g,) = torch.autograd.grad(networks.tanh(y).sum(), y)
+    torch.testing.assert_close(g, 1 - torch.tanh(y.detach()) ** 2, rtol=0, atol=1e-6)
 
 
 def test_critic_values_an_out_of_bounds_action_as_its_clipped_one():
