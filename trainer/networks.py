@@ -128,7 +128,14 @@ class Critic(nn.Module):
         critic extrapolates beyond the bounds it never sees executed, and MPO's weighted fit
         chases it: on cartpole swing-up |μ| averaged 2.8 (max 5.2) after 10k steps.
         """
-        h = self.action_in(action.clamp(-1.0, 1.0)).add_(feat)
+        a = action.clamp(-1.0, 1.0)
+        if a.shape[-1] == 1:
+            # A 1-D action (cartpole) makes the action layer an outer product, which BLAS runs
+            # as a slow K = 1 matmul into a fresh buffer; as a broadcast product torch.compile
+            # fuses it with the add and the norm (1.04–1.11× updates/s in an interleaved A/B).
+            h = feat + a * self.action_in.weight[:, 0]
+        else:
+            h = self.action_in(a).add_(feat)
         h = tanh(self.q_norm(h))
         return self.q_heads(self.q_torso(h))
 

@@ -224,6 +224,21 @@ def test_in_place_critic_layers_compute_the_plain_forward_and_gradients():
             torch.testing.assert_close(gg, ge, rtol=1e-6, atol=1e-6)
 
 
+def test_critic_with_a_one_dimensional_action_computes_the_plain_layer():
+    # A 1-D action takes the broadcast-product path instead of the action Linear layer.
+    critic = Critic(4, 1, (16, 8), n_costs=1, lambda_init=3.0)
+    x, a = torch.randn(3, 6, 4), torch.randn(3, 6, 1) * 2
+    c = critic
+    h = torch.tanh(c.q_norm(c.state_in(x) + c.action_in(a.clamp(-1.0, 1.0))))
+    expected = c.q_heads(torch.nn.functional.elu(c.q_torso[0](h)))
+    got = critic.q(x, a)
+    torch.testing.assert_close(got, expected, rtol=0, atol=2e-6)
+    w = c.action_in.weight
+    (g_got,) = torch.autograd.grad(got.sum(), w)
+    (g_exp,) = torch.autograd.grad(expected.sum(), w)
+    torch.testing.assert_close(g_got, g_exp, rtol=1e-5, atol=1e-6)
+
+
 def test_network_tanh_is_torch_tanh_to_float_precision():
     x = torch.cat([torch.linspace(-12, 12, 100_001), torch.tensor([-1e4, -88.0, 0.0, 88.0, 1e4])])
     torch.testing.assert_close(networks.tanh(x), torch.tanh(x), rtol=0, atol=3e-7)
