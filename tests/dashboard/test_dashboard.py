@@ -357,3 +357,41 @@ def test_dark_mode_follows_the_system(browser, dashboard: Dashboard) -> None:
     assert sum(rgb) < 120, bg
     ctx.close()
     assert not errors
+
+
+def test_a_run_with_one_evaluation_shows_its_point(page, dashboard: Dashboard) -> None:
+    # A short job logs one evaluation: its charts must show a dot, not an empty plot.
+    run = dashboard.api.post(
+        "/api/runs",
+        json={"name": "one-eval", "task": "cartpole-swingup", "method": "constrained",
+              "config": {"task": "cartpole-swingup", "bound": 0.9}, "status": "succeeded"},
+    ).json()  # fmt: skip
+    dashboard.api.post(
+        f"/api/runs/{run['id']}/metrics",
+        json={"eval/reward": {"step": [4000], "value": [0.21], "wall_time": [time.time()]}},
+    ).raise_for_status()
+    page.goto(f"{dashboard.url}/runs/{run['id']}")
+    card = page.locator('.chart-card[data-key="eval/reward"]')
+    card.locator("canvas").wait_for()
+    # Opaque pixels around the point's position with the smoothed series shown and hidden:
+    # the difference is the dot a user sees.
+    drawn = card.evaluate(
+        """async c => {
+          const frame = () => new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));
+          const find = n => n.uplot ?? [...n.children].map(find).find(Boolean);
+          const u = find(c);
+          const si = u.series.findIndex(s => String(s.label).startsWith("EMA"));
+          const x = Math.round(u.valToPos(u.data[0][0], "x", true));
+          const y = Math.round(u.valToPos(u.data[si][0], "y", true));
+          const opaque = () => [...u.ctx.getImageData(x - 4, y - 4, 9, 9).data]
+            .filter((v, i) => i % 4 === 3 && v > 0).length;
+          const shown = opaque();
+          u.setSeries(si, { show: false });
+          await frame();  // uPlot redraws in a microtask after setSeries
+          const hidden = opaque();
+          u.setSeries(si, { show: true });
+          await frame();
+          return [shown, hidden, opaque()];
+        }"""
+    )
+    assert drawn[0] > drawn[1] and drawn[2] == drawn[0], f"no dot drawn at the single evaluation (opaque px {drawn})"

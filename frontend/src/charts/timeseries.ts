@@ -67,7 +67,9 @@ export class ChartGroup {
         width: l.width ?? (l.faint ? 1 : 1.75),
         dash: l.dash,
         spanGaps: false,
-        points: { show: l.faint ? false : undefined, size: 4 },
+        // A key set to undefined would replace uPlot's default (dots while the points are
+        // sparse) with "never": a run with one evaluation then showed an empty chart.
+        points: l.faint ? { show: false } : { size: 4 },
         value: (_u: uPlot, v: number | null) => fmtNum(v),
       })),
     ];
