@@ -214,6 +214,17 @@ def test_compare_seed_band_matches_store(page, dashboard: Dashboard) -> None:
         "document.querySelector('.chart-card[data-key=\"eval/reward\"]').dataset.bands === '0'"
     )
     assert page.locator(".compare-table tbody tr").count() == len(ids)
+    # Each smoothed curve lies over its faint raw curve, whose last point is the table's value.
+    raw_last = chart.evaluate(
+        """c => {
+          const find = n => n.uplot ?? [...n.children].map(find).find(Boolean);
+          const u = find(c);
+          return u.series.flatMap((s, i) => String(s.label).endsWith(" raw")
+            ? [u.data[i].filter(v => v !== null).at(-1)] : []);
+        }"""
+    )
+    stored_latest = [latest(r, "eval/reward") for r in api_runs(dashboard) if r["id"] in ids]
+    assert sorted(raw_last) == pytest.approx(sorted(stored_latest), abs=1e-9)
 
 
 def _frontier(points: list[tuple[float, float, int]]) -> set[int]:
@@ -394,4 +405,6 @@ def test_a_run_with_one_evaluation_shows_its_point(page, dashboard: Dashboard) -
           return [shown, hidden, opaque()];
         }"""
     )
-    assert drawn[0] > drawn[1] and drawn[2] == drawn[0], f"no dot drawn at the single evaluation (opaque px {drawn})"
+    assert drawn[0] > drawn[1] and drawn[2] == drawn[0], (
+        f"no dot drawn at the single evaluation (opaque px {drawn})"
+    )

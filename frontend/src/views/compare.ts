@@ -20,6 +20,9 @@ import { h, mount, throttle } from "../ui/dom";
 import { getSelection } from "../ui/selection";
 import uPlot from "uplot";
 
+/** Up to this many groups (curves) per chart, each is drawn over its faint unsmoothed curve. */
+const RAW_CURVES_MAX_GROUPS = 10;
+
 interface Group {
   label: string;
   runs: Run[];
@@ -122,17 +125,26 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     const tables: uPlot.AlignedData[] = [];
     const lines: LineSpec[] = [];
     const bands: { upper: number; lower: number; color: string }[] = [];
+    // The unsmoothed curve goes faint behind its EMA, as on the run page, so the chart's last
+    // point can be read against the table's latest value; with many groups it would be clutter.
+    const withRaw = st.smooth > 0 && groups.length <= RAW_CURVES_MAX_GROUPS;
     groups.forEach((g, gi) => {
       const c = color(gi);
       const cs = g.runs.map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] }).filter((cv) => cv.x.length);
       if (!cs.length) return;
       if (!groupBy.length || cs.length === 1) {
         const cv = cs[0];
-        tables.push([cv.x, ema(forLog(cv.y, st.logY), st.smooth)]);
+        const y = forLog(cv.y, st.logY);
+        tables.push(withRaw ? [cv.x, y, ema(y, st.smooth)] : [cv.x, ema(y, st.smooth)]);
+        if (withRaw) lines.push({ label: `${g.label} raw`, color: c, faint: true, legend: false });
         lines.push({ label: g.label, color: c });
         return;
       }
       const band = aggregateSeeds(cs.map((cv) => ({ x: cv.x, y: forLog(cv.y, st.logY) })));
+      if (withRaw) {
+        tables.push([band.x, band.mean]);
+        lines.push({ label: `${g.label} raw mean`, color: c, faint: true, legend: false });
+      }
       const mean = ema(band.mean, st.smooth);
       const sd = ema(band.std, st.smooth);
       const lo = mean.map((m, i) => (m === null || sd[i] === null ? null : m - (sd[i] as number)));
