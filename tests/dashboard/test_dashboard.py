@@ -215,13 +215,9 @@ def test_compare_seed_band_matches_store(page, dashboard: Dashboard) -> None:
     )
     assert page.locator(".compare-table tbody tr").count() == len(ids)
     # Each smoothed curve lies over its faint raw curve, whose last point is the table's value.
-    raw_last = chart.evaluate(
-        """c => {
-          const find = n => n.uplot ?? [...n.children].map(find).find(Boolean);
-          const u = find(c);
-          return u.series.flatMap((s, i) => String(s.label).endsWith(" raw")
-            ? [u.data[i].filter(v => v !== null).at(-1)] : []);
-        }"""
+    raw_last = chart.locator(".chart-el").evaluate(
+        """el => el.uplot.series.flatMap((s, i) => String(s.label).endsWith(" raw")
+          ? [el.uplot.data[i].filter(v => v !== null).at(-1)] : [])"""
     )
     stored_latest = [latest(r, "eval/reward") for r in api_runs(dashboard) if r["id"] in ids]
     assert sorted(raw_last) == pytest.approx(sorted(stored_latest), abs=1e-9)

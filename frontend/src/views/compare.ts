@@ -10,7 +10,7 @@ import type { Run } from "../api/types";
 import { ChartGroup, forLog, type Columns, type LineSpec } from "../charts/timeseries";
 import { color } from "../charts/theme";
 import { aggregateSeeds, meanStd } from "../lib/aggregate";
-import { CurveSet } from "../lib/curves";
+import { CurveSet, chartColumns } from "../lib/curves";
 import { ema } from "../lib/ema";
 import { fmtNum } from "../lib/format";
 import { HEADLINE_KEYS, groupLabel, latest, runLabel, summaryKeys, varyingParams } from "../lib/runs";
@@ -133,9 +133,8 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       const cs = g.runs.map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] }).filter((cv) => cv.x.length);
       if (!cs.length) return;
       if (!groupBy.length || cs.length === 1) {
-        const cv = cs[0];
-        const y = forLog(cv.y, st.logY);
-        tables.push(withRaw ? [cv.x, y, ema(y, st.smooth)] : [cv.x, ema(y, st.smooth)]);
+        const [x, raw, smoothed] = chartColumns(cs[0], st.smooth, st.logY);
+        tables.push(withRaw ? [x, raw, smoothed] : [x, smoothed]);
         if (withRaw) lines.push({ label: `${g.label} raw`, color: c, faint: true, legend: false });
         lines.push({ label: g.label, color: c });
         return;
