@@ -9,7 +9,10 @@ migrates it once, empties its tables before each test, and drops it at the end.
 from __future__ import annotations
 
 import os
+import random
+import sys
 import uuid
+import zlib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -58,6 +61,23 @@ class PostgresDatabases:
                 # WITH (FORCE): a pooled connection a test forgot to close must not block the drop
                 conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
         self.created.clear()
+
+
+@pytest.fixture(autouse=True)
+def _global_generators_pinned_per_test(request: pytest.FixtureRequest) -> None:
+    """Seed the global generators (torch, numpy, random) from the test's own id before it runs.
+
+    A test that draws from a global generator (nn.Linear's init, torch.randn, np.random) then sees
+    the same numbers whatever ran before it: earlier tests consume a timing-dependent amount of
+    those generators (training loops), which once made a tolerance fail only in the full suite.
+    torch is seeded only where it is already imported, so database tests do not pay its import.
+    """
+    seed = zlib.crc32(request.node.nodeid.encode())
+    random.seed(seed)
+    if "numpy" in sys.modules:
+        sys.modules["numpy"].random.seed(seed)
+    if "torch" in sys.modules:
+        sys.modules["torch"].manual_seed(seed)
 
 
 @pytest.fixture(scope="session")

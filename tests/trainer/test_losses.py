@@ -1,4 +1,7 @@
-"""The paper's maths, each against a small independent computation (issue 3's unit tests)."""
+"""The paper's maths, each against a small independent computation (issue 3's unit tests).
+
+The random inputs come from torch's global generator, which tests/conftest.py seeds from each
+test's id before it runs: the same inputs in any test order."""
 
 from __future__ import annotations
 
@@ -10,7 +13,6 @@ import torch
 from trainer import losses, networks
 from trainer.networks import Critic
 
-torch.manual_seed(0)
 GAMMA = 0.9
 
 

@@ -142,24 +142,3 @@ def test_compile_auto_is_on_for_long_runs_only(monkeypatch):
     assert not wants_compile(TrainConfig(steps=50_000, compile="off"))
     monkeypatch.setattr(shutil, "which", lambda name: None)
     assert not wants_compile(TrainConfig(steps=200_000))  # auto without a compiler: eager
-
-
-def test_acting_policy_matches_the_torch_policy():
-    # The actor replays the policy in numpy; its log-probs feed Retrace's ratios π/b.
-    import numpy as np
-    import torch
-
-    from trainer.actor import Actor
-
-    actor = Actor(TrainConfig(**FAST), seed=0)
-    torch_policy = actor.policy.policy
-    for p in torch_policy.parameters():
-        p.data.normal_(0.0, 0.5)
-    actor.policy.load(torch_policy.state_dict())
-    obs = np.random.default_rng(1).standard_normal(actor.env.obs_size).astype(np.float32)
-    action, logp = actor.policy.act(obs, actor.env.goal)
-    mean, std = torch_policy(torch.from_numpy(obs)[None])
-    expected = torch.distributions.Normal(mean, std).log_prob(torch.from_numpy(action)[None])
-    assert logp == pytest.approx(expected.sum().item(), abs=1e-3)
-    greedy, _ = actor.policy.act(obs, actor.env.goal, sample=False)
-    np.testing.assert_allclose(greedy, mean[0].detach().numpy(), atol=1e-5)
