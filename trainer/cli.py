@@ -99,6 +99,7 @@ def _describe(err: Any) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     cfg, args = parse_config(argv)
+    from trainer.checkpoint import CheckpointError
     from trainer.learner import wants_compile
     from trainer.loop import Trainer, resolve_device  # torch loads only for a valid config
 
@@ -129,6 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         tracker.log_event("error", {"type": type(e).__name__, "message": str(e)})
         tracker.set_status("failed")
         tracker.close()
+        if isinstance(e, CheckpointError):  # a refused checkpoint is the user's to fix: one line
+            fail(str(e))
         raise
     tracker.close()
     return 0

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
+from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
 from trainer.evaluate import evaluate
 from trainer.learner import METRICS_EVERY, Learner, wants_compile
@@ -103,7 +104,10 @@ class Trainer:
             return False
         with tempfile.TemporaryDirectory() as tmp:
             path = self.tracker.download_artifact(arts[-1]["path"], tmp)
-            state = torch.load(path, map_location=self.device, weights_only=False)
+            try:
+                state = load_checkpoint(path, map_location=self.device)
+            except CheckpointError as e:
+                raise CheckpointError(f"cannot resume from {arts[-1]['path']}: {e}") from None
         self.learner.load_state_dict(state["learner"])
         self.env_steps = int(state["env_steps"])
         self.last_eval = state.get("last_eval", {})

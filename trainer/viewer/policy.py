@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from trainer.actor import ActingPolicy, build_env, build_policy
+from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
 from trainer.losses import lambda_bounds
 from trainer.methods import get_method
@@ -24,20 +25,14 @@ from trainer.task_specs import HeatmapDim
 from trainer.tasks import TaskEnv
 
 
-class CheckpointError(ValueError):
-    """A checkpoint file that is missing or not one the trainer wrote."""
-
-
 class ViewerPolicy:
     """Everything the viewer runs from one checkpoint."""
 
     def __init__(self, path: str | Path, seed: int = 0) -> None:
         torch.set_num_threads(1)
         path = Path(path)
-        if not path.is_file():
-            raise CheckpointError(f"checkpoint {path} does not exist")
+        state = load_checkpoint(path)  # CheckpointError: missing, unreadable, or not plain data
         try:
-            state = torch.load(path, map_location="cpu", weights_only=False)
             self.cfg = TrainConfig(**state["config"])
             learner = state["learner"]
         except Exception as e:  # noqa: BLE001 - any failure means "not a trainer checkpoint"
