@@ -16,14 +16,31 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import httpx
+
+from storage.sinks import CLIENT_HEADER
 
 REPO = Path(__file__).resolve().parents[1]
 # A developer's own database or token in the environment must not leak into a throwaway server:
 # it would write to their database, or answer 401 to the unauthenticated test clients.
 CLEARED_ENV = ("ANYCOST_DATABASE_URL", "ANYCOST_API_TOKEN")
 LOG_TAIL = 3000  # characters of the log quoted when a server fails to come up
+# What a first-party client sends: backend/security.py refuses a write that has neither a JSON
+# body nor this header (multipart uploads, bodyless actions), as a cross-site form could send it.
+CLIENT_HEADERS = {CLIENT_HEADER: "tests"}
+
+
+def local_client(app: Any, **kwargs: Any) -> Any:
+    """A fastapi TestClient that talks to `app` as a first-party client on this machine would:
+    Host 127.0.0.1 (TestClient's own "testserver" is not a name the server answers to) and
+    CLIENT_HEADERS."""
+    from fastapi.testclient import TestClient
+
+    kwargs.setdefault("base_url", "http://127.0.0.1")
+    headers = {**CLIENT_HEADERS, **kwargs.pop("headers", {})}
+    return TestClient(app, headers=headers, **kwargs)
 
 
 def free_port() -> int:

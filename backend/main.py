@@ -7,7 +7,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
-from backend import errors
+from backend import errors, security
 from backend.api import api_router
 from backend.api.routes.health import VERSION
 from backend.frontend import mount_frontend
@@ -46,6 +46,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings, app.state.store, app.state.hub = settings, store, hub
     app.state.jobs = jobs
     errors.install(app)
+    security.install(app, settings)
     app.include_router(api_router)
     mount_frontend(app, settings.frontend_dist)
     return app

@@ -32,7 +32,16 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)
     """TCP port (0 picks a free one)"""
     api_token: str | None = None
-    """when set, every write request needs `Authorization: Bearer <token>`"""
+    """when set, requests need `Authorization: Bearer <token>`: writes, and reads too with
+    auth=all (backend/security.py)"""
+    auth: Literal["writes", "all"] | None = None
+    """with a token: which requests under /api need it, `writes` or `all` (default: all)"""
+    allowed_hosts: str = ""
+    """Host names the server answers to besides loopback and a specific `host`, comma-separated
+    (`*`: any); other Host headers get 400, which stops DNS-rebinding pages"""
+    allowed_origins: str = ""
+    """origins (`https://lab.example:8443`) besides the server's own whose pages may write,
+    comma-separated; writes from other origins get 403"""
     frontend_dist: Path = DEFAULT_FRONTEND_DIST
     """built dashboard served at /; a placeholder page is shown when it is missing"""
     stream_poll_interval: float = Field(0.2, gt=0, le=10)
@@ -77,6 +86,8 @@ class Settings(BaseSettings):
             self.database_url = f"sqlite:///{self.data_dir / 'anycost.db'}"
         if not self.api_token:
             self.api_token = None
+        if self.auth is None:
+            self.auth = "all" if self.api_token else "writes"
         return self
 
     @property

@@ -44,6 +44,8 @@ from storage import MAX_BATCH_POINTS, Store
 from storage.migrate import upgrade
 from storage.tracker import Tracker
 
+JSON = {"Content-Type": "application/json"}
+
 KEYS = 10  # a batch is KEYS keys x batch/KEYS steps, like a trainer logging 10 metrics per step
 READ_POINTS = 1_000_000
 READ_TO = 1000
@@ -99,7 +101,9 @@ def bench_http(url: str, batch: int, total: int) -> float:
         rng, n_batches = random.Random(0), total // batch
         bodies = [columns(i * batch // KEYS, batch, rng, time.time()) for i in range(n_batches)]
         warm = c.post("/api/runs", json={"experiment": "bench", "name": "warm-up"}).json()["id"]
-        c.post(f"/api/runs/{warm}/metrics", content=orjson.dumps(bodies[0]))  # untimed, as MLflow's
+        c.post(
+            f"/api/runs/{warm}/metrics", content=orjson.dumps(bodies[0]), headers=JSON
+        )  # untimed
         t0 = time.perf_counter()
         for body in bodies:
             r = c.post(

@@ -17,6 +17,10 @@ import orjson
 
 from storage.errors import NotFound, StorageError
 
+# Sent on every request: the backend refuses writes that a cross-site page could send blind
+# (multipart, bodyless), and a page cannot add this header without a CORS preflight it never gets.
+CLIENT_HEADER = "X-Anycost-Client"
+
 
 class SinkUnavailable(StorageError):
     """The destination cannot be reached right now (worth retrying)."""
@@ -70,7 +74,9 @@ class HttpSink:
     """Talks to the backend's REST API (http:// tracking URIs)."""
 
     def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0):
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        headers = {CLIENT_HEADER: "tracker"}
+        if token:
+            headers["Authorization"] = f"Bearer {token}"
         self.base = base_url.rstrip("/")
         self.client = httpx.Client(base_url=self.base, headers=headers, timeout=timeout)
 

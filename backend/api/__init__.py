@@ -1,6 +1,6 @@
-"""The HTTP API under /api: one router per resource, every write behind the token check."""
+"""The HTTP API under /api: one router per resource (backend/security.py guards them all)."""
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter
 
 from backend.api.routes import (
     artifacts,
@@ -17,9 +17,8 @@ from backend.api.routes import (
     tasks,
     viewers,
 )
-from backend.deps import require_write_token
 
-api_router = APIRouter(prefix="/api", dependencies=[Depends(require_write_token)])
+api_router = APIRouter(prefix="/api")
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (
     health,

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
+from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 
@@ -39,7 +40,7 @@ def test_built_dashboard_with_spa_fallback(settings: Settings) -> None:
     (dist / "assets").mkdir(parents=True)
     (dist / "index.html").write_text("<html>anycost dashboard</html>")
     (dist / "assets" / "app.js").write_text("console.log(1)")
-    with TestClient(create_app(settings)) as c:
+    with local_client(create_app(settings)) as c:
         assert "anycost dashboard" in c.get("/").text
         assert c.get("/assets/app.js").text == "console.log(1)"
         # client-side routes load the single page; unknown API paths stay JSON 404s
@@ -57,7 +58,7 @@ def test_unexpected_error_is_500_without_traceback(settings: Settings) -> None:
         raise RuntimeError("secret internals at /home/someone")
 
     app.state.store.list_experiments = broken
-    with TestClient(app, raise_server_exceptions=False) as c:
+    with local_client(app, raise_server_exceptions=False) as c:
         r = c.get("/api/experiments")
     assert r.status_code == 500
     assert r.json() == {"detail": "internal server error"}

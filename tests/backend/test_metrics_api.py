@@ -10,6 +10,7 @@ from typing import Any
 
 from fastapi.testclient import TestClient
 
+from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 from storage import MAX_BATCH_POINTS
@@ -141,7 +142,7 @@ def test_oversized_batch_is_413_naming_the_limit(client: TestClient, make_run: M
 
 def test_oversized_body_is_413_naming_the_byte_limit(settings: Settings) -> None:
     small = settings.model_copy(update={"max_body_bytes": 2048})
-    with TestClient(create_app(small)) as c:
+    with local_client(create_app(small)) as c:
         rid = c.post("/api/runs", json={}).json()["id"]
         r = write(c, rid, {"k": {"step": list(range(1000)), "value": [1.5] * 1000}})
         assert r.status_code == 413 and "2048 bytes" in r.json()["detail"]

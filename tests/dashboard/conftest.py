@@ -17,6 +17,8 @@ import pytest
 from dashboard_seed import seed_all
 from dashhelpers import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, Dashboard, serve  # noqa: F401
 
+from backend.devserver import CLIENT_HEADERS
+
 
 @pytest.fixture(scope="session")
 def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
@@ -25,7 +27,7 @@ def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
         pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
     with serve(tmp_path_factory.mktemp("dashboard") / "data") as url:
         runs = seed_all(url)
-        with httpx.Client(base_url=url, timeout=10) as api:
+        with httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=10) as api:
             yield Dashboard(url, api, runs)
 
 

@@ -14,6 +14,8 @@ import httpx
 import pytest
 from dashhelpers import serve
 
+from backend.devserver import CLIENT_HEADERS
+
 pytestmark = pytest.mark.timeout(120)
 
 # tests/trainer/test_smoke.py's flags that make a 300-step run take seconds (small networks).
@@ -38,7 +40,7 @@ JOB_START_S = 60  # a trainer process imports torch and MuJoCo first: slow on a 
 def jobs_api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
     with (
         serve(tmp_path_factory.mktemp("jobs") / "data") as url,
-        httpx.Client(base_url=url, timeout=10) as api,
+        httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=10) as api,
     ):
         yield api
 

@@ -10,6 +10,7 @@ import pytest
 from fastapi.testclient import TestClient
 from jobhelpers import job_settings
 
+from backend.devserver import local_client
 from backend.main import create_app
 
 
@@ -19,7 +20,7 @@ def make_client(tmp_path: Path) -> Iterator[Callable[..., TestClient]]:
     opened: list[TestClient] = []
 
     def make(**overrides: Any) -> TestClient:
-        c = TestClient(create_app(job_settings(tmp_path, **overrides)))
+        c = local_client(create_app(job_settings(tmp_path, **overrides)))
         c.__enter__()
         opened.append(c)
         return c

@@ -12,7 +12,7 @@ from typing import Any
 import httpx
 from fastapi.testclient import TestClient
 
-from backend.devserver import ServerProcess
+from backend.devserver import CLIENT_HEADERS, ServerProcess
 from backend.settings import Settings
 from storage import migrate
 
@@ -107,7 +107,7 @@ class Server(ServerProcess):
     interface as a TestClient, so the helpers above work on both)."""
 
     def __post_init__(self) -> None:
-        self.client = httpx.Client(base_url=self.url, timeout=30)
+        self.client = httpx.Client(base_url=self.url, headers=CLIENT_HEADERS, timeout=30)
 
     def stop(self, grace: float = 40) -> None:
         # 40 s: the server's own shutdown first SIGTERMs its trainers and waits for them

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import httpx
 import pytest
-from fastapi.testclient import TestClient
 
+from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 
@@ -20,7 +20,7 @@ def api(viewer_data, tmp_path: Path):
         database_url=viewer_data.db_url, data_dir=viewer_data.data_dir,
         frontend_dist=tmp_path / "dist", executor="off", max_viewers=1, api_token=None,
     )  # fmt: skip
-    with TestClient(create_app(settings)) as client:
+    with local_client(create_app(settings)) as client:
         yield client
         for v in client.get("/api/viewers").json()["data"]:
             client.delete(f"/api/viewers/{v['id']}")

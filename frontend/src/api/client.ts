@@ -43,6 +43,12 @@ export function withQuery(path: string, query: Query = {}): string {
   return s ? `${path}?${s}` : path;
 }
 
+/**
+ * Sent with every request: the backend refuses a write that carries neither a JSON body nor
+ * this header (a cross-site page cannot add it without a CORS preflight the server never grants).
+ */
+export const CLIENT_HEADERS = { "X-Anycost-Client": "dashboard" } as const;
+
 async function get<T>(url: string, signal?: AbortSignal): Promise<T> {
   return request<T>(url, { signal });
 }
@@ -56,7 +62,8 @@ async function post<T>(url: string, body?: unknown): Promise<T> {
 }
 
 async function request<T>(url: string, init: RequestInit): Promise<T> {
-  const res = await fetch(url, { ...init, headers: { Accept: "application/json", ...(init.headers ?? {}) } });
+  const headers = { Accept: "application/json", ...CLIENT_HEADERS, ...(init.headers ?? {}) };
+  const res = await fetch(url, { ...init, headers });
   if (!res.ok) {
     let detail: unknown = res.statusText;
     try {

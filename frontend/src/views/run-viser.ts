@@ -6,6 +6,7 @@
  * separate process on its own loopback port; starting one takes a few seconds (torch import).
  */
 
+import { CLIENT_HEADERS } from "../api/client";
 import { h, mount } from "../ui/dom";
 
 interface ViewerInfo {
@@ -54,7 +55,7 @@ export function viserCard(runId: number): ViserCard {
     status.textContent = `starting the ${mode} viewer…`;
     const res = await fetch("/api/viewers", {
       method: "POST",
-      headers: { "Content-Type": "application/json", Accept: "application/json" },
+      headers: { "Content-Type": "application/json", Accept: "application/json", ...CLIENT_HEADERS },
       body: JSON.stringify({ run_id: runId, mode }),
     });
     status.textContent = res.ok ? "" : `could not start the viewer: ${await errorText(res)}`;
@@ -62,7 +63,7 @@ export function viserCard(runId: number): ViserCard {
   };
 
   const stop = async (id: number) => {
-    await fetch(`/api/viewers/${id}`, { method: "DELETE" });
+    await fetch(`/api/viewers/${id}`, { method: "DELETE", headers: CLIENT_HEADERS });
     mount(embed);
     await refresh();
   };

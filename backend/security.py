@@ -1,0 +1,210 @@
+"""Who may talk to the server: Host allow-list, cross-site write refusal, bearer token.
+
+One ASGI middleware checks every request before any route sees it, in this order:
+
+1. **Host** (DNS rebinding): the ``Host`` header must name this server: a loopback name
+   (``localhost``, ``127.0.0.1``, ``[::1]``), the specific address it binds (``ANYCOST_HOST``), or
+   one of ``ANYCOST_ALLOWED_HOSTS`` (``*`` allows any). Otherwise 400.
+2. **Cross-site writes** (CSRF): a POST/PUT/PATCH/DELETE must be one a browser would only send
+   after a CORS preflight, which this server never grants: ``Content-Type: application/json``, or
+   the ``X-Anycost-Client`` header (multipart uploads, bodyless actions). An ``Origin`` header, when
+   present, must be this server's own (or one of ``ANYCOST_ALLOWED_ORIGINS``). Otherwise 403.
+3. **Token**: with ``ANYCOST_API_TOKEN`` set, ``Authorization: Bearer <token>`` is needed for every
+   write under /api, and with ``ANYCOST_AUTH=all`` (the default when a token is set) for every
+   read under /api too; ``/api/health``, the dashboard's files and the API docs stay open.
+   Otherwise 401.
+
+``install`` also rewrites the OpenAPI document's ``security`` from the same ``needs_token``
+predicate, so the schema declares exactly what is enforced.
+"""
+
+from __future__ import annotations
+
+import hmac
+from collections.abc import Awaitable, Callable, MutableMapping
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import urlsplit
+
+from fastapi import FastAPI
+from starlette.datastructures import Headers
+from starlette.responses import JSONResponse
+
+from backend.settings import Settings
+from storage.sinks import CLIENT_HEADER
+
+WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
+OPEN_PATHS = frozenset({"/api/health"})
+_ANY_ADDRESS = frozenset({"", "0.0.0.0", "::", "[::]"})
+_DEFAULT_PORTS = {"http": "80", "https": "443"}
+BEARER = "bearerAuth"
+
+Scope = MutableMapping[str, Any]
+ASGIApp = Callable[[Scope, Callable, Callable], Awaitable[None]]
+
+
+def _host_name(netloc: str) -> str:
+    """'Example.org:8000' → 'example.org', '[::1]:8000' → '::1' (lower case, no trailing dot)."""
+    netloc = netloc.strip().lower()
+    if netloc.startswith("["):
+        return netloc[1 : netloc.find("]")] if "]" in netloc else netloc
+    return netloc.rsplit(":", 1)[0].rstrip(".") if netloc.count(":") == 1 else netloc.rstrip(".")
+
+
+def _names(text: str) -> frozenset[str]:
+    return frozenset(n for n in (_host_name(p) for p in text.split(",")) if n)
+
+
+def _netloc(scheme: str, netloc: str) -> str:
+    """A host[:port] in one spelling, the scheme's default port dropped."""
+    netloc = netloc.strip().lower()
+    default = _DEFAULT_PORTS.get(scheme)
+    if default and netloc.endswith(":" + default):
+        netloc = netloc[: -len(default) - 1]
+    return netloc
+
+
+@dataclass(frozen=True)
+class Policy:
+    """What the middleware enforces, derived once from the settings."""
+
+    hosts: frozenset[str]
+    """Host names answered to ("*": any)"""
+    origins: frozenset[str]
+    """other origins (scheme://host[:port]) whose pages may write"""
+    token: str | None
+    auth: str
+    """"writes" or "all": which requests under /api need the token (when one is set)"""
+
+    @classmethod
+    def of(cls, settings: Settings) -> Policy:
+        hosts = set(LOOPBACK_HOSTS) | _names(settings.allowed_hosts)
+        if settings.host.strip().lower() not in _ANY_ADDRESS:
+            hosts.add(_host_name(settings.host))
+        origins = frozenset(
+            o.strip().lower().rstrip("/") for o in settings.allowed_origins.split(",") if o.strip()
+        )
+        return cls(frozenset(hosts), origins, settings.api_token, settings.auth)
+
+    def needs_token(self, method: str, path: str) -> bool:
+        """Does `method path` need the bearer token? (Also what the OpenAPI declares.)"""
+        if self.token is None or method == "OPTIONS" or path in OPEN_PATHS:
+            return False  # OPTIONS: a CORS preflight never carries credentials
+        if not path.startswith("/api/"):
+            return False  # the dashboard's files and /docs hold no data
+        return method in WRITE_METHODS or self.auth == "all"
+
+    # --- the three checks: None (pass) or (status, message) --------------------------------
+    def host_refusal(self, headers: Headers) -> str | None:
+        if "*" in self.hosts:
+            return None
+        given = headers.get("host", "")
+        if _host_name(given) in self.hosts:
+            return None
+        return (
+            f"Host {given!r} is not a name this server answers to; add it to "
+            "ANYCOST_ALLOWED_HOSTS (comma-separated) if it is"
+        )
+
+    def cross_site_refusal(self, method: str, headers: Headers) -> str | None:
+        if method not in WRITE_METHODS:
+            return None
+        origin = headers.get("origin")
+        if origin is not None and not self._own_origin(origin, headers.get("host", "")):
+            return (
+                f"cross-site request refused: Origin {origin!r} is not this server; add it to "
+                "ANYCOST_ALLOWED_ORIGINS if its pages may write here"
+            )
+        media = headers.get("content-type", "").split(";", 1)[0].strip().lower()
+        if media == "application/json" or media.endswith("+json") or headers.get(CLIENT_HEADER):
+            return None
+        return (
+            "cross-site request refused: a write needs Content-Type: application/json or an "
+            f"{CLIENT_HEADER} header (any value; multipart uploads and bodyless actions send it)"
+        )
+
+    def _own_origin(self, origin: str, host: str) -> bool:
+        origin = origin.strip().lower().rstrip("/")
+        if origin in self.origins:
+            return True
+        parts = urlsplit(origin)
+        if parts.scheme not in _DEFAULT_PORTS or not parts.netloc:
+            return False  # "null" (sandboxed frames, file://) and other schemes
+        return _netloc(parts.scheme, parts.netloc) == _netloc(parts.scheme, host)
+
+    def token_refusal(self, method: str, path: str, headers: Headers) -> str | None:
+        if not self.needs_token(method, path):
+            return None
+        assert self.token is not None
+        scheme, _, given = headers.get("authorization", "").partition(" ")
+        # Constant-time comparison: the token is the only thing guarding the API.
+        if scheme.lower() == "bearer" and hmac.compare_digest(given.encode(), self.token.encode()):
+            return None
+        what = "missing bearer token" if not given else "wrong bearer token"
+        scope = "writes" if self.auth == "writes" else "requests under /api"
+        return f"{what}: {scope} need 'Authorization: Bearer <ANYCOST_API_TOKEN>'"
+
+
+class SecurityMiddleware:
+    """The checks of `Policy`, ahead of routing (pure ASGI: streams pass through untouched)."""
+
+    def __init__(self, app: ASGIApp, policy: Policy) -> None:
+        self.app, self.policy = app, policy
+
+    async def __call__(self, scope: Scope, receive: Callable, send: Callable) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        p, headers = self.policy, Headers(scope=scope)
+        method, path = scope["method"].upper(), scope["path"]
+        response = None
+        if msg := p.host_refusal(headers):
+            response = JSONResponse({"detail": msg}, status_code=400)
+        elif msg := p.cross_site_refusal(method, headers):
+            response = JSONResponse({"detail": msg}, status_code=403)
+        elif msg := p.token_refusal(method, path, headers):
+            response = JSONResponse(
+                {"detail": msg}, status_code=401, headers={"WWW-Authenticate": "Bearer"}
+            )
+        if response is not None:
+            await response(scope, receive, send)
+            return
+        await self.app(scope, receive, send)
+
+
+def _declare_security(schema: dict[str, Any], policy: Policy) -> None:
+    """Each operation's `security` and error responses, from the policy that enforces them."""
+    if policy.token is not None:
+        schemes = schema.setdefault("components", {}).setdefault("securitySchemes", {})
+        schemes[BEARER] = {
+            "type": "http", "scheme": "bearer",
+            "description": f"ANYCOST_API_TOKEN (ANYCOST_AUTH={policy.auth})",
+        }  # fmt: skip
+    for path, ops in schema.get("paths", {}).items():
+        for method, op in ops.items():
+            if not isinstance(op, dict) or method.upper() not in WRITE_METHODS | {"GET", "HEAD"}:
+                continue
+            responses = op.setdefault("responses", {})
+            responses.setdefault("400", {"description": "Host header not allowed"})
+            if method.upper() in WRITE_METHODS:
+                responses.setdefault("403", {"description": "cross-site write refused"})
+            if policy.needs_token(method.upper(), path):
+                op["security"] = [{BEARER: []}]
+                responses.setdefault("401", {"description": "missing or wrong bearer token"})
+            else:
+                op.pop("security", None)
+
+
+def install(app: FastAPI, settings: Settings) -> None:
+    """Add the middleware and make /openapi.json declare what it enforces."""
+    policy = Policy.of(settings)
+    app.add_middleware(SecurityMiddleware, policy=policy)
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            _declare_security(build(), policy)  # build() caches the schema on the app
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
