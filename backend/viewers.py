@@ -12,6 +12,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import itertools
+import os
 import signal
 import socket
 import subprocess
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from backend.settings import REPO_ROOT, Settings
+from storage.tracker import TRACKING_URI_ENV
 
 START_TIMEOUT_S = 90.0  # torch import, env build, maybe recording an episode on 2 shared cores
 IDLE_TIMEOUT_S = 600.0
@@ -107,14 +109,17 @@ class ViewerManager:
             log_path = self.log_dir / f"viewer-{vid}-run-{run_id}.log"
             cmd = [
                 self.python, "-m", "trainer.viewer", "--run", str(run_id), "--mode", mode,
-                "--port", str(_free_port()), "--tracking-uri", self.settings.database_url,
-                "--data-dir", str(self.settings.data_dir), "--idle-timeout", str(IDLE_TIMEOUT_S),
+                "--port", str(_free_port()), "--data-dir", str(self.settings.data_dir),
+                "--idle-timeout", str(IDLE_TIMEOUT_S),
             ]  # fmt: skip
+            # The database URL by environment: it may hold a password, and command lines are
+            # world-readable (/proc/PID/cmdline).
+            env = {**os.environ, TRACKING_URI_ENV: self.settings.database_url}
             if rollout:
                 cmd += ["--rollout", rollout]
             with open(log_path, "wb") as log:
                 proc = subprocess.Popen(
-                    cmd, cwd=REPO_ROOT, stdin=subprocess.DEVNULL, stdout=log,
+                    cmd, cwd=REPO_ROOT, env=env, stdin=subprocess.DEVNULL, stdout=log,
                     stderr=subprocess.STDOUT, preexec_fn=_die_with_parent,
                 )  # fmt: skip
             # Reserve the slot while the child starts, so parallel requests respect the limit.

@@ -29,6 +29,29 @@ from storage.sinks import HttpSink, SinkUnavailable, StoreSink, retry
 
 log = logging.getLogger("anycost.tracker")
 
+# Where a trainer or viewer started without --tracking-uri finds its URI. The backend passes it
+# there, never on the command line: a database URL may hold a password, and /proc/PID/cmdline is
+# readable by every user of the machine (the environment is the process owner's alone).
+TRACKING_URI_ENV = "ANYCOST_TRACKING_URI"
+
+
+def redact_uri(uri: str) -> str:
+    """The URI with its password (if any) replaced by ***, for messages and logs."""
+    scheme, sep, rest = uri.partition("://")
+    userinfo, at, hostpart = rest.rpartition("@")
+    if not sep or not at or ":" not in userinfo:
+        return uri
+    return f"{scheme}://{userinfo.split(':', 1)[0]}:***@{hostpart}"
+
+
+def resolve_tracking_uri(given: str | None, data_dir: str | Path) -> str:
+    """--tracking-uri, else $ANYCOST_TRACKING_URI, else the SQLite file in the data dir."""
+    return (
+        given
+        or os.environ.get(TRACKING_URI_ENV)
+        or f"sqlite:///{(Path(data_dir) / 'anycost.db').resolve()}"
+    )
+
 
 class Tracker:
     def __init__(

@@ -126,6 +126,41 @@ def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
     return url
 
 
+DB_PASSWORD = "pw-7f3a-must-not-leak"
+"""the password in `pg_url_with_password` (the test server's trust auth accepts any)"""
+
+
+@pytest.fixture
+def pg_url_with_password(pg_databases: PostgresDatabases) -> str:
+    """A migrated PostgreSQL database of the test's own whose URL carries DB_PASSWORD."""
+    url = make_url(pg_databases.create()).set(password=DB_PASSWORD)
+    url = url.render_as_string(hide_password=False)
+    upgrade(url)
+    return url
+
+
+def cmdlines_showing(secret: str) -> dict[int, str]:
+    """pid → command line of every process of this machine whose /proc/PID/cmdline (readable by
+    any user) contains `secret`."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # gone meanwhile
+            continue
+        if secret in cmd:
+            found[int(entry.name)] = cmd
+    return found
+
+
+@pytest.fixture
+def secret_in_cmdlines() -> Callable[[str], dict[int, str]]:
+    """`cmdlines_showing`, for tests in other folders (conftest modules are not imported by name)."""
+    return cmdlines_showing
+
+
 @pytest.fixture(params=["sqlite", "postgresql"])
 def empty_db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
     """A database with no schema at all (for migration tests)."""

@@ -59,7 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
             field.annotation
         ))  # fmt: skip
     run = p.add_argument_group("run")
-    run.add_argument("--tracking-uri", help="http://host:port, sqlite:///path or postgresql://…")
+    run.add_argument("--tracking-uri", help="http://host:port, sqlite:///path or postgresql://… "
+                     "(default: $ANYCOST_TRACKING_URI, else <data dir>/anycost.db)")  # fmt: skip
     run.add_argument("--data-dir", default="./data", help="data directory (default ./data)")
     run.add_argument(
         "--run-id", type=int, help="attach to an existing run (job-created or resumed)"
@@ -108,11 +109,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         wants_compile(cfg)
     except ValueError as e:
         fail(f"--{e}")
-    from storage.tracker import Tracker
+    from storage.tracker import Tracker, resolve_tracking_uri
 
     data_dir = Path(args.data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
-    uri = args.tracking_uri or f"sqlite:///{(data_dir / 'anycost.db').resolve()}"
+    uri = resolve_tracking_uri(args.tracking_uri, data_dir)
     tracker = Tracker.from_uri(uri, data_dir=str(data_dir))
     config = cfg.model_dump(mode="json")
     tracker.start_run(

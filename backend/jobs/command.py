@@ -2,7 +2,8 @@
 
 A job's config is the validated TrainConfig dump; it goes to `python -m trainer` as options
 (`--target-range 0 1`, `--record-rollouts`/`--no-record-rollouts`), never as a shell string, so
-no config value can inject a command.
+no config value can inject a command. The tracking URI goes by environment (`target_env`): the
+command line of every process is world-readable in /proc/PID/cmdline.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from storage.tracker import TRACKING_URI_ENV
 
 
 @dataclass(frozen=True)
@@ -48,10 +51,15 @@ def _text(v: Any) -> str:
 def trainer_args(
     config: Mapping[str, Any], run_id: int, target: TrainerTarget, resume: bool
 ) -> list[str]:
-    """Everything after `python -m trainer` for one attempt of a job."""
-    args = [*config_args(config), "--run-id", str(run_id)]
-    args += ["--tracking-uri", target.tracking_uri, "--data-dir", target.data_dir]
+    """Everything after `python -m trainer` for one attempt of a job. The tracking URI is not
+    among them (it may hold the database password): `target_env` carries it."""
+    args = [*config_args(config), "--run-id", str(run_id), "--data-dir", target.data_dir]
     return args + (["--resume"] if resume else [])
+
+
+def target_env(target: TrainerTarget) -> dict[str, str]:
+    """The environment variables that tell a trainer (or viewer) where to report."""
+    return {TRACKING_URI_ENV: target.tracking_uri}
 
 
 def log_relpath(job_id: int, attempt: int) -> str:

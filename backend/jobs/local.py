@@ -22,7 +22,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from backend.jobs.command import TrainerTarget, trainer_args
+from backend.jobs.command import TrainerTarget, target_env, trainer_args
 from backend.jobs.executor import Handle, Outcome
 from backend.jobs.queue import JobView
 
@@ -56,7 +56,7 @@ class LocalExecutor:
     def start(self, job: JobView, log_file: Path, resume: bool) -> Handle:
         assert job.run_id is not None
         log_file.parent.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        env = {**os.environ, **target_env(self.target), "PYTHONUNBUFFERED": "1"}
         env.setdefault("OMP_NUM_THREADS", "1")  # one core per trainer unless told otherwise
         cmd = self.command(job, resume)
         with open(log_file, "ab") as out:

@@ -13,8 +13,8 @@ submission API (`ray.job_submission.JobSubmissionClient`, the dashboard's HTTP a
   be stopped that way; after the grace period the job is recorded as cancelled anyway.
 
 Ray attempts outlive the backend: on restart the scheduler re-attaches to them by submission id.
-The tracking URI travels as an environment variable of the job, not on its command line, so a
-database password never shows in Ray's job list.
+The tracking URI travels as an environment variable of the job (its runtime_env), not on its
+command line, so a database password never shows in Ray's job list nor in /proc/PID/cmdline.
 """
 
 from __future__ import annotations
@@ -26,14 +26,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from backend.jobs.command import TrainerTarget, last_error_line, trainer_args
+from backend.jobs.command import TrainerTarget, last_error_line, target_env, trainer_args
 from backend.jobs.executor import Handle, Outcome
 from backend.jobs.queue import JobView
 
 log = logging.getLogger("anycost.jobs")
 
-URI_VAR = "ANYCOST_TRACKING_URI"
-_URI_PLACEHOLDER = "\0uri"
 LOG_REFRESH_S = 2.0
 PENDING_STOP = (
     "cancelled while Ray still held it PENDING (no node had its resources); Ray fails it "
@@ -81,17 +79,15 @@ class RayExecutor:
 
     def entrypoint(self, job: JobView, resume: bool) -> str:
         assert job.run_id is not None
-        target = TrainerTarget(_URI_PLACEHOLDER, self.target.data_dir)
-        args = [self.python, "-m", "trainer", *trainer_args(job.config, job.run_id, target, resume)]
-        words = [f'"${URI_VAR}"' if a == _URI_PLACEHOLDER else shlex.quote(a) for a in args]
-        return "exec " + " ".join(words)  # exec: Ray's SIGTERM reaches the trainer itself
+        args = [self.python, "-m", "trainer", *trainer_args(job.config, job.run_id, self.target, resume)]  # fmt: skip
+        return "exec " + shlex.join(args)  # exec: Ray's SIGTERM reaches the trainer itself
 
     def start(self, job: JobView, log_file: Path, resume: bool) -> Handle:
         assert job.run_id is not None
         cpus, gpus = entrypoint_resources(job.config)
         submission_id = f"anycost-job{job.id}-a{job.attempts}-{os.urandom(3).hex()}"
         env = {
-            URI_VAR: self.target.tracking_uri,
+            **target_env(self.target),
             "PYTHONUNBUFFERED": "1",
             "RAY_JOB_STOP_WAIT_TIME_S": str(max(1, round(self.stop_grace_s))),
         }

@@ -41,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rollout", help="rollout .npz: file, artifact path or id (default: latest)")
     p.add_argument("--port", type=int, default=8080, help="viser port (default 8080; 0: free)")
     p.add_argument("--state-port", type=int, default=0, help="debug JSON port (default: free)")
-    p.add_argument("--tracking-uri", help="sqlite:///…, postgresql://… or http://host:port")
+    p.add_argument("--tracking-uri", help="sqlite:///…, postgresql://… or http://host:port "
+                   "(default: $ANYCOST_TRACKING_URI, else <data dir>/anycost.db)")  # fmt: skip
     p.add_argument("--data-dir", default="./data", help="data directory (default ./data)")
     p.add_argument("--idle-timeout", type=float, default=600.0,
                    help="stop after this many seconds without a browser (default 600)")  # fmt: skip
@@ -64,11 +65,12 @@ def _open(args: argparse.Namespace):
     The run, checkpoint and rollout are looked up before torch is imported, so that a typo
     costs a second, not the several a torch import takes.
     """
+    from storage.tracker import redact_uri, resolve_tracking_uri
     from trainer.viewer.rollout import RolloutError, load_rollout, record_rollout
     from trainer.viewer.source import RunSource, SourceError
 
     data_dir = Path(args.data_dir)
-    uri = args.tracking_uri or f"sqlite:///{(data_dir / 'anycost.db').resolve()}"
+    uri = resolve_tracking_uri(args.tracking_uri, data_dir)
     if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
         fail(f"--tracking-uri: no database at {uri.removeprefix('sqlite:///')}")
     try:
@@ -80,7 +82,8 @@ def _open(args: argparse.Namespace):
     except (SourceError, RolloutError) as e:
         fail(str(e))
     except Exception as e:  # noqa: BLE001 - a database that cannot be read: one line
-        fail(f"cannot read run {args.run} from {uri}: {str(e).splitlines()[0] if str(e) else e!r}")
+        first = str(e).splitlines()[0] if str(e) else repr(e)
+        fail(f"cannot read run {args.run} from {redact_uri(uri)}: {first}")
     if ckpt is None:
         return source, None, rollout
 
