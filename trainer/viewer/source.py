@@ -36,7 +36,9 @@ class RunSource:
     """Read access to one run in the store or behind the API."""
 
     def __init__(self, tracking_uri: str, data_dir: str | Path, run_id: int) -> None:
-        self.uri, self.run_id = tracking_uri, run_id
+        from storage.tracker import redact_uri
+
+        self.uri, self.run_id = redact_uri(tracking_uri), run_id  # self.uri: for messages only
         self._tmp: tempfile.TemporaryDirectory | None = None
         if tracking_uri.startswith(("http://", "https://")):
             self._http = httpx.Client(base_url=tracking_uri.rstrip("/"), timeout=30.0)
@@ -93,14 +95,17 @@ class RunSource:
 
     # --- what the viewer asks for --------------------------------------------------------------
     def checkpoint(self, given: str | None = None) -> Path:
-        """``given`` (a file, or an artifact path of the run), else the latest checkpoint."""
+        """``given`` (a checkpoint artifact's path, else a local file), else the latest one.
+
+        Artifacts come first, so a name the backend passes always means the run's own file.
+        """
         if given:
+            if any(a["path"] == given for a in self._artifacts("checkpoint")):
+                return self._file(given)
             if Path(given).is_file():
                 return Path(given)
-            if any(a["path"] == given for a in self.run.artifacts):
-                return self._file(given)
-            raise SourceError(f"--checkpoint: {given} is neither a file nor an artifact of run "
-                              f"{self.run_id}")  # fmt: skip
+            raise SourceError(f"--checkpoint: {given} is neither a checkpoint of run "
+                              f"{self.run_id} nor a file")  # fmt: skip
         ckpts = self._artifacts("checkpoint")
         if not ckpts:
             raise SourceError(
@@ -109,13 +114,14 @@ class RunSource:
         return self._file(ckpts[-1]["path"])
 
     def rollout(self, given: str | None = None) -> Path | None:
-        """``given`` (a file, an artifact path or id), else the latest rollout; None if none."""
+        """``given`` (an artifact path or id of the run, else a local file), else the latest
+        rollout; None if there is none. Artifacts come first, as for ``checkpoint``."""
         if given:
-            if Path(given).is_file():
-                return Path(given)
             for a in self.run.artifacts:
                 if given in (a["path"], str(a.get("id"))):
                     return self._file(a["path"])
+            if Path(given).is_file():
+                return Path(given)
             raise SourceError(f"--rollout: {given} is neither a file nor an artifact of run "
                               f"{self.run_id}")  # fmt: skip
         states = self._artifacts(ARTIFACT_KIND)

@@ -6,11 +6,15 @@ import threading
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
+from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.deps import StoreDep
 from backend.errors import field_error
 from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
+from storage import Store
+
+ROLLOUT_KIND = "rollout-states"  # trainer/viewer/rollout.py's ARTIFACT_KIND (torch-free here)
 
 router = APIRouter(prefix="/viewers", tags=["viewers"])
 _manager_lock = threading.Lock()
@@ -23,7 +27,7 @@ class ViewerCreate(BaseModel):
     mode: Literal["replay", "live"] = "live"
     """replay: scrub a recorded rollout; live: run the policy with a target slider"""
     rollout: str | None = Field(None, min_length=1, max_length=500)
-    """replay: artifact path or id of a rollout (default: the run's latest)"""
+    """replay: path or id of one of the run's `rollout-states` artifacts (default: its latest)"""
 
 
 class ViewerPublic(BaseModel):
@@ -57,12 +61,29 @@ def get_viewers(request: Request) -> ViewerManager:
 ViewersDep = Annotated[ViewerManager, Depends(get_viewers)]
 
 
+def _rollout_artifact(store: Store, run_id: int, given: str) -> str:
+    """The path of the run's rollout-states artifact named by path or id; 422 otherwise.
+
+    Only the run's own artifacts: a server path is never opened, and the answer is the same
+    whether or not such a file exists (no oracle for the server's files).
+    """
+    for a in store.list_artifacts(run_id, kind=ROLLOUT_KIND):
+        if given in (a.path, str(a.id)):
+            return a.path
+    raise RequestValidationError(field_error(
+        ["body", "rollout"],
+        f"rollout: {given!r} is not a {ROLLOUT_KIND} artifact of run {run_id} (its path or id, "
+        f"as GET /api/runs/{run_id}/artifacts?kind={ROLLOUT_KIND} lists them)",
+    ))  # fmt: skip
+
+
 @router.post("", status_code=status.HTTP_201_CREATED)
 def start_viewer(body: ViewerCreate, store: StoreDep, viewers: ViewersDep) -> ViewerPublic:
     """Start a viewer on a free loopback port; returns once it serves (404: unknown run)."""
     store.get_run(body.run_id)  # NotFound → 404
+    rollout = _rollout_artifact(store, body.run_id, body.rollout) if body.rollout else None
     try:
-        viewer = viewers.start(body.run_id, body.mode, body.rollout)
+        viewer = viewers.start(body.run_id, body.mode, rollout)
     except TooManyViewers as e:
         raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(e)) from None
     except ViewerFailed as e:
