@@ -34,11 +34,12 @@ CLIENT_HEADERS = {CLIENT_HEADER: "tests"}
 
 def local_client(app: Any, **kwargs: Any) -> Any:
     """A fastapi TestClient that talks to `app` as a first-party client on this machine would:
-    Host 127.0.0.1 (TestClient's own "testserver" is not a name the server answers to) and
-    CLIENT_HEADERS."""
+    Host 127.0.0.1 (TestClient's own "testserver" is not a name the server answers to), from a
+    loopback address, with CLIENT_HEADERS."""
     from fastapi.testclient import TestClient
 
     kwargs.setdefault("base_url", "http://127.0.0.1")
+    kwargs.setdefault("client", ("127.0.0.1", 50000))
     headers = {**CLIENT_HEADERS, **kwargs.pop("headers", {})}
     return TestClient(app, headers=headers, **kwargs)
 

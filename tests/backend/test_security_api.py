@@ -114,3 +114,60 @@ def test_a_real_server_answers_loopback_names_only(live_server: ServerProcess) -
     blind = httpx.post(f"{live_server.url}/api/runs", content=b"{}",
                        headers={"Content-Type": "text/plain"})  # fmt: skip
     assert blind.status_code == 403
+
+
+# ---- trainer-owned files: only trusted writers create them over the API ---------------------
+
+
+def _remote(settings: Settings, **overrides: object) -> TestClient:
+    """A first-party client on another machine (peer 192.0.2.7)."""
+    s = settings.model_copy(update=overrides) if overrides else settings
+    return TestClient(create_app(s), base_url="http://127.0.0.1", headers=CLIENT_HEADERS,
+                      client=("192.0.2.7", 50000))  # fmt: skip
+
+
+def _upload(c: TestClient, rid: int, name: str, **form: str):  # noqa: ANN202
+    return c.post(f"/api/runs/{rid}/artifacts", files={"file": (name, b"\x80\x04pickle")},
+                  data=form)  # fmt: skip
+
+
+def test_a_remote_client_without_token_cannot_plant_trainer_files(
+    settings: Settings, client: TestClient
+) -> None:
+    rid = client.post("/api/runs", json={}).json()["id"]
+    # the trainer on this machine (loopback) stores its checkpoint and rollout states
+    assert _upload(client, rid, "c.pt", kind="checkpoint", path="checkpoints/step_9.pt").status_code == 201  # fmt: skip
+    assert _upload(client, rid, "r.npz", kind="rollout-states", path="rerun/r_9.npz").status_code == 201  # fmt: skip
+    with _remote(settings) as remote:
+        refused = [
+            ({"kind": "checkpoint", "path": "weights.bin"}, "kind"),
+            ({"kind": "rollout-states", "path": "states.bin"}, "kind"),
+            ({"kind": "file", "path": "checkpoints/step_10.pt"}, "path"),
+            ({"kind": "file", "path": "./checkpoints/x"}, "path"),
+            ({"kind": "file", "path": "model.PT"}, "path"),
+            ({"kind": "file", "path": "extra/data.npz"}, "path"),
+            ({"kind": "file", "path": "rerun/r_9.npz"}, "path"),  # replacing the trainer's file
+            ({"kind": "file"}, "path"),  # the path comes from the file's name: evil.pkl
+        ]
+        for form, field in refused:
+            r = _upload(remote, rid, "evil.pkl", **form)
+            assert r.status_code == 422, (form, r.text)
+            (err,) = r.json()["detail"]
+            assert err["loc"] == ["body", field] and "trainer-owned" in err["msg"], form
+        assert (
+            _upload(remote, rid, "notes.txt", kind="note").status_code == 201
+        )  # other files: fine
+    arts = {a["path"]: a["kind"] for a in client.get(f"/api/runs/{rid}/artifacts").json()["data"]}
+    assert arts == {"checkpoints/step_9.pt": "checkpoint", "rerun/r_9.npz": "rollout-states",
+                    "notes.txt": "note"}  # fmt: skip
+
+
+def test_with_a_token_an_authenticated_remote_trainer_may_upload_checkpoints(
+    settings: Settings,
+) -> None:
+    with _remote(settings, api_token="t0k", auth="writes") as remote:
+        good = {"Authorization": "Bearer t0k"}
+        rid = remote.post("/api/runs", json={}, headers=good).json()["id"]
+        r = remote.post(f"/api/runs/{rid}/artifacts", headers=good,
+                        files={"file": ("c.pt", b"w")}, data={"kind": "checkpoint"})  # fmt: skip
+        assert r.status_code == 201, r.text

@@ -1,4 +1,11 @@
-"""Artifacts: upload a file into a run's directory, list them, download by id or by path."""
+"""Artifacts: upload a file into a run's directory, list them, download by id or by path.
+
+Trainer-owned files (what the trainer and the viewer load back: checkpoints, rollout states) are
+created over this API only by a trusted writer, so a stranger cannot plant one for a resume or
+a viewer to open: with ANYCOST_API_TOKEN set, a request that carried it (the middleware checked
+it), and with no token, a client on the server's own machine (a trainer with
+--tracking-uri http://127.0.0.1:…). Anyone else gets 422 naming `kind` or `path`.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +13,21 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import orjson
-from fastapi import APIRouter, File, Form, UploadFile, status
+from fastapi import APIRouter, File, Form, Request, UploadFile, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
 
-from backend.deps import StoreDep
+from backend.deps import SettingsDep, StoreDep
 from backend.errors import field_error
 from backend.schemas import ArtifactPublic, ArtifactsPublic
 
 router = APIRouter(prefix="/runs/{run_id}", tags=["artifacts"])
+
+# What trainer/checkpoint.py and trainer/viewer (rollout.py, source.py) read back.
+TRAINER_KINDS = frozenset({"checkpoint", "rollout-states"})
+TRAINER_DIRS = ("checkpoints/",)
+TRAINER_SUFFIXES = (".pt", ".pth", ".ckpt", ".pkl", ".pickle", ".npz", ".npy")
+LOOPBACK_PEERS = frozenset({"127.0.0.1", "::1", "::ffff:127.0.0.1"})
 
 
 def _metadata(text: str | None) -> dict[str, Any]:
@@ -33,10 +46,33 @@ def _metadata(text: str | None) -> dict[str, Any]:
     return value
 
 
+def _trusted_writer(request: Request, has_token: bool) -> bool:
+    peer = request.client.host if request.client else ""
+    return has_token or peer in LOOPBACK_PEERS
+
+
+def _refuse_trainer_files(store: StoreDep, run_id: int, kind: str, relpath: str) -> None:
+    """422 if an untrusted upload would create or replace a file the trainer loads back."""
+    where = "a trainer-owned file (checkpoints and rollout states come only from trainers"
+    hint = "; set ANYCOST_API_TOKEN and send it to upload them from another machine)"
+    if kind in TRAINER_KINDS:
+        raise RequestValidationError(field_error(
+            ["body", "kind"], f"kind: {kind!r} is {where}{hint}"
+        ))  # fmt: skip
+    rel = store.files.safe_relpath(relpath)  # UnsafePath → 400, as the store would
+    held = {a.path for a in store.list_artifacts(run_id) if a.kind in TRAINER_KINDS}
+    if rel.startswith(TRAINER_DIRS) or rel.lower().endswith(TRAINER_SUFFIXES) or rel in held:
+        raise RequestValidationError(field_error(
+            ["body", "path"], f"path: {rel!r} is {where}{hint}"
+        ))  # fmt: skip
+
+
 @router.post("/artifacts", status_code=status.HTTP_201_CREATED)
 def upload_artifact(
     run_id: int,
+    request: Request,
     store: StoreDep,
+    settings: SettingsDep,
     file: Annotated[UploadFile, File(description="the file's bytes")],
     kind: Annotated[str, Form(min_length=1, max_length=100)] = "file",
     path: Annotated[
@@ -49,6 +85,8 @@ def upload_artifact(
     """Store an uploaded file under the run's directory (400 if the path would leave it)."""
     meta = _metadata(metadata)
     relpath = path or file.filename or "upload"
+    if not _trusted_writer(request, settings.api_token is not None):
+        _refuse_trainer_files(store, run_id, kind, relpath)
     artifact = store.save_artifact(run_id, file.file, relpath, kind, step=step, metadata=meta)
     return ArtifactPublic(**artifact.to_dict())
 
