@@ -74,3 +74,23 @@ def test_a_viewer_gets_the_database_url_by_environment(
             assert b"trainer.viewer" in f.read()
         assert secret_in_cmdlines(make_url(pg_url_with_password).password) == {}
         assert api.delete(f"/api/viewers/{viewer['id']}").status_code == 204
+
+
+def test_a_viewer_over_http_sends_the_token(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    """With ANYCOST_AUTH=all (a token's default) the viewer's reads need the token too."""
+    import httpx
+
+    from backend.devserver import CLIENT_HEADERS, ServerProcess
+    from trainer.viewer.source import RunSource
+
+    server = ServerProcess.start(tmp_path / "data", env={"ANYCOST_API_TOKEN": "v-t0k"}, timeout=30)
+    try:
+        good = {**CLIENT_HEADERS, "Authorization": "Bearer v-t0k"}
+        rid = httpx.post(f"{server.url}/api/runs", json={"task": "cartpole-swingup"},
+                         headers=good).json()["id"]  # fmt: skip
+        monkeypatch.setenv("ANYCOST_API_TOKEN", "v-t0k")
+        source = RunSource(server.url, tmp_path, rid)
+        assert source.run.id == rid and source.run.task == "cartpole-swingup"
+        source.close()
+    finally:
+        server.stop()

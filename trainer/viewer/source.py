@@ -9,6 +9,7 @@ one line saying what.
 
 from __future__ import annotations
 
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +42,14 @@ class RunSource:
         self.uri, self.run_id = redact_uri(tracking_uri), run_id  # self.uri: for messages only
         self._tmp: tempfile.TemporaryDirectory | None = None
         if tracking_uri.startswith(("http://", "https://")):
-            self._http = httpx.Client(base_url=tracking_uri.rstrip("/"), timeout=30.0)
+            from storage.sinks import CLIENT_HEADER
+
+            headers = {CLIENT_HEADER: "viewer"}
+            if token := os.environ.get("ANYCOST_API_TOKEN"):  # ANYCOST_AUTH=all: reads need it
+                headers["Authorization"] = f"Bearer {token}"
+            self._http = httpx.Client(
+                base_url=tracking_uri.rstrip("/"), headers=headers, timeout=30.0
+            )
             self._store = None
         elif tracking_uri.startswith(("sqlite:", "postgresql:", "postgres:", "postgresql+")):
             from storage.store import Store
