@@ -129,6 +129,18 @@ class MetricsWritten(BaseModel):
     """points stored by this request (0 for a repeated Idempotency-Key)"""
 
 
+class MetricsRewind(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    after_step: int = Field(ge=-1, le=2**63 - 1)
+    """drop the run's points with a step greater than this (-1: all of them)"""
+
+
+class MetricsRewound(BaseModel):
+    discarded: int
+    """points that were stored after `after_step` and are gone now"""
+
+
 class SeriesPublic(BaseModel):
     step: list[int]
     value: list[MetricValue]

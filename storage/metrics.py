@@ -1,6 +1,8 @@
 """The metric store: batch writes in one transaction, columnar downsampled reads, summaries.
 
 `write_batch` is the only write path (a single point is a batch of one), as in MLflow's store.
+`rewind` is the one exception to append-only: a trainer resumed from a checkpoint at step S
+drops the points its dead predecessor logged after S, because it logs those steps again.
 """
 
 from __future__ import annotations
@@ -10,18 +12,20 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, case, func, insert, select, text
+from sqlalchemy import Connection, case, delete, func, insert, select, text, update
 from sqlalchemy.dialects import postgresql, sqlite
 
 from storage import models
 from storage.downsample import minmax_indices_many
 from storage.errors import InvalidBatch, NotFound
+from storage.models import utcnow
 from storage.series import Series, encode_values, pack, unpack, value_text
 from storage.series_cache import Cached, SeriesCache, extend
 
 M = models.MetricChunk.__table__
 L = models.LatestMetric.__table__
 B = models.MetricBatch.__table__
+E = models.Event.__table__
 
 
 def _dialect_insert(conn: Connection, table):
@@ -38,9 +42,7 @@ def write_batch(
     """
     if conn.execute(select(models.Run.id).where(models.Run.id == run_id)).first() is None:
         raise NotFound(f"run {run_id} not found")
-    if conn.dialect.name == "postgresql":
-        # chunk ids must become visible in id order, or the live cursor skips a slower batch
-        conn.execute(text("SELECT pg_advisory_xact_lock(7270001)"))
+    _serialize_writers(conn)
     total = sum(len(s) for s in batch.values())
     if batch_id is not None:
         if not isinstance(batch_id, str) or not 0 < len(batch_id) <= 64:
@@ -72,25 +74,32 @@ def write_batch(
     return total
 
 
+def _serialize_writers(conn: Connection) -> None:
+    if conn.dialect.name == "postgresql":
+        # chunk ids must become visible in id order, or the live cursor skips a slower batch
+        conn.execute(text("SELECT pg_advisory_xact_lock(7270001)"))
+
+
+def _latest_row(run_id: int, key: str, s: Series) -> dict[str, Any]:
+    """The latest_metrics row summing up the points `s` (latest step; among ties, last written)."""
+    last = int(np.flatnonzero(s.steps == s.steps.max())[-1])
+    finite = s.values[np.isfinite(s.values)]
+    v = float(s.values[last])
+    return {
+        "run_id": run_id,
+        "key": key,
+        "step": int(s.steps[last]),
+        "value": v if value_text(v) is None else None,
+        "value_text": value_text(v),
+        "wall_time": float(s.wall_times[last]),
+        "min_value": float(finite.min()) if len(finite) else None,
+        "max_value": float(finite.max()) if len(finite) else None,
+        "count": len(s),
+    }
+
+
 def _update_latest(conn: Connection, run_id: int, batch: dict[str, Series]) -> None:
-    rows = []
-    for key, s in batch.items():
-        last = int(np.flatnonzero(s.steps == s.steps.max())[-1])  # latest step, last written wins
-        finite = s.values[np.isfinite(s.values)]
-        v = float(s.values[last])
-        rows.append(
-            {
-                "run_id": run_id,
-                "key": key,
-                "step": int(s.steps[last]),
-                "value": v if value_text(v) is None else None,
-                "value_text": value_text(v),
-                "wall_time": float(s.wall_times[last]),
-                "min_value": float(finite.min()) if len(finite) else None,
-                "max_value": float(finite.max()) if len(finite) else None,
-                "count": len(s),
-            }
-        )
+    rows = [_latest_row(run_id, key, s) for key, s in batch.items()]
     stmt = _dialect_insert(conn, L)
     ex = stmt.excluded
     newer = ex.step >= L.c.step
@@ -115,6 +124,63 @@ def _update_latest(conn: Connection, run_id: int, batch: dict[str, Series]) -> N
         },
     )
     conn.execute(stmt, rows)
+
+
+def rewind(conn: Connection, run_id: int, after_step: int) -> tuple[int, list[str]]:
+    """Drop the run's points with step > `after_step` (and its `eval` events past it), inside the
+    caller's transaction; returns (points dropped, keys touched).
+
+    Chunks that straddle the step are rewritten in place (same id), those wholly after it are
+    deleted, and the summary rows of the touched keys are computed again from what is left. A
+    cached series of another process notices through latest_metrics.count (see `_load`); live
+    subscribers through the `rewind` event recorded here (backend/live.py makes it a resync).
+    """
+    if conn.execute(select(models.Run.id).where(models.Run.id == run_id)).first() is None:
+        raise NotFound(f"run {run_id} not found")
+    _serialize_writers(conn)
+    q = select(M.c.id, M.c.key, M.c.steps, M.c["values"], M.c.wall_times).where(
+        M.c.run_id == run_id, M.c.step_max > after_step
+    )
+    dropped, touched = 0, set()
+    for cid, key, *cols in conn.execute(q).all():
+        steps, values, walls = (
+            unpack(cols[0], "<i8"),
+            unpack(cols[1], "<f8"),
+            unpack(cols[2], "<f8"),
+        )
+        keep = steps <= after_step
+        dropped += int(len(steps) - keep.sum())
+        touched.add(key)
+        if not keep.any():
+            conn.execute(delete(M).where(M.c.id == cid))
+            continue
+        conn.execute(
+            update(M)
+            .where(M.c.id == cid)
+            .values(
+                count=int(keep.sum()),
+                step_max=int(steps[keep].max()),
+                steps=pack(steps[keep], "<i8"),
+                values=pack(values[keep], "<f8"),
+                wall_times=pack(walls[keep], "<f8"),
+            )
+        )
+    if not touched:
+        return 0, []
+    keys = sorted(touched)
+    left = _load(conn, [run_id], keys, None)
+    conn.execute(delete(L).where(L.c.run_id == run_id, L.c.key.in_(keys)))
+    rows = [_latest_row(run_id, k, left[(run_id, k)]) for k in keys if (run_id, k) in left]
+    if rows:
+        conn.execute(insert(L), rows)
+    conn.execute(delete(E).where(E.c.run_id == run_id, E.c.kind == "eval", E.c.step > after_step))
+    payload = {"after_step": after_step, "discarded": dropped, "keys": keys}
+    conn.execute(
+        insert(E).values(
+            run_id=run_id, kind="rewind", step=after_step, payload=payload, created_at=utcnow()
+        )
+    )
+    return dropped, keys
 
 
 def _fetch(conn: Connection, q) -> list[tuple]:  # noqa: ANN001 - a Select
@@ -147,24 +213,17 @@ def _load(
     after_step: int | None,
     cache: SeriesCache | None = None,
 ) -> dict[tuple[int, str], Series]:
-    """Full series per (run, key), from the cache plus the chunks stored since, then cut."""
-    wanted = (
-        [(r, k) for r in run_ids for k in keys]
-        if keys
-        else [(r, k) for r in run_ids for k in _keys_of(conn, r)]
-    )
+    """Full series per (run, key), from the cache plus the chunks stored since, then cut.
+
+    A cached series is used only while its point count plus the points of the newer chunks is
+    the key's stored count: a `rewind` (by any process) makes them differ, and the series is
+    read again in full. Both counts come from the same snapshot (one read transaction).
+    """
+    counts = _counts(conn, run_ids, keys)
+    wanted = [(r, k) for r in run_ids for k in keys] if keys else sorted(counts)
     cached = {rk: e for rk in wanted if cache and (e := cache.get(rk)) is not None}
-    fresh = [rk for rk in wanted if rk not in cached]
     new_chunks: dict[tuple[int, str], list] = defaultdict(list)
     last_ids: dict[tuple[int, str], int] = {rk: e.last_id for rk, e in cached.items()}
-    if fresh:  # never read before: every chunk of these keys
-        fresh_runs = sorted({r for r, _ in fresh})
-        fresh_keys = sorted({k for _, k in fresh})
-        for row in _fetch(conn, _chunk_query(fresh_runs, fresh_keys)):
-            rk = (row[1], row[2])
-            if rk in fresh or (rk in cached and row[0] > last_ids[rk]):
-                new_chunks[rk].append(_decode(row))
-                last_ids[rk] = max(last_ids.get(rk, 0), row[0])
     if cached:  # cached: only what was written after them
         after = min(e.last_id for e in cached.values())
         runs = sorted({r for r, _ in cached})
@@ -173,6 +232,22 @@ def _load(
             if rk in cached and row[0] > last_ids[rk]:
                 new_chunks[rk].append(_decode(row))
                 last_ids[rk] = row[0]
+        for rk, e in list(cached.items()):
+            if e.count + sum(len(c[0]) for c in new_chunks.get(rk, [])) != counts.get(rk):
+                del cached[rk], last_ids[rk]  # points were dropped since: read it all again
+                new_chunks.pop(rk, None)
+                if cache is not None:
+                    cache.drop(rk)
+    fresh = [rk for rk in wanted if rk not in cached]
+    if fresh:  # never read before (or stale): every chunk of these keys
+        fresh_set = set(fresh)
+        fresh_runs = sorted({r for r, _ in fresh})
+        fresh_keys = sorted({k for _, k in fresh})
+        for row in _fetch(conn, _chunk_query(fresh_runs, fresh_keys)):
+            rk = (row[1], row[2])
+            if rk in fresh_set:
+                new_chunks[rk].append(_decode(row))
+                last_ids[rk] = max(last_ids.get(rk, 0), row[0])
     out = {}
     for rk in wanted:
         if rk not in cached and not new_chunks.get(rk):
@@ -180,7 +255,7 @@ def _load(
         base = cached[rk].series if rk in cached else None
         series = extend(base, new_chunks.get(rk, [])) if new_chunks.get(rk) else base
         if cache is not None and new_chunks.get(rk):
-            cache.put(rk, Cached(last_ids[rk], series))
+            cache.put(rk, Cached(last_ids[rk], series, counts.get(rk, len(series))))
         if after_step is not None:
             first = int(np.searchsorted(series.steps, after_step, side="right"))
             series = Series(series.steps[first:], series.values[first:], series.wall_times[first:])
@@ -190,8 +265,14 @@ def _load(
     return out
 
 
-def _keys_of(conn: Connection, run_id: int) -> list[str]:
-    return list(conn.execute(select(L.c.key).where(L.c.run_id == run_id)).scalars())
+def _counts(
+    conn: Connection, run_ids: Sequence[int], keys: Sequence[str] | None
+) -> dict[tuple[int, str], int]:
+    """Stored points per (run, key) from the summary rows (every key of the runs if no keys)."""
+    q = select(L.c.run_id, L.c.key, L.c.count).where(L.c.run_id.in_(list(run_ids)))
+    if keys:
+        q = q.where(L.c.key.in_(list(keys)))
+    return {(r, k): int(n) for r, k, n in conn.execute(q)}
 
 
 def _along(s: Series, x: str) -> Series:

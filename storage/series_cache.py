@@ -1,7 +1,10 @@
 """Decoded series kept in memory between reads and extended by the chunks written since.
 
-Metric chunks are append-only and their ids only grow (AUTOINCREMENT on SQLite, ordered commits
-on PostgreSQL), so a cached series plus "chunks with a larger id" is exactly the stored series.
+Metric chunks are appended and their ids only grow (AUTOINCREMENT on SQLite, ordered commits
+on PostgreSQL), so a cached series plus "chunks with a larger id" is exactly the stored series —
+unless a resumed trainer rewound the run (storage.metrics.rewind): each entry keeps the key's
+stored point count it was read at, and a reader that finds the count moved by anything but the
+new chunks reads the series again.
 A chart that refreshes a 10^6-point series then costs one small indexed query and the
 downsampling, instead of decoding every chunk again.
 """
@@ -23,6 +26,7 @@ RunKey = tuple[int, str]
 class Cached:
     last_id: int  # largest chunk id folded into `series`
     series: Series
+    count: int  # the key's stored point count (latest_metrics.count) when `series` was read
 
 
 class SeriesCache:
@@ -55,6 +59,12 @@ class SeriesCache:
             while self._points > self.max_points and self._entries:
                 _, evicted = self._entries.popitem(last=False)
                 self._points -= len(evicted.series)
+
+    def drop(self, rk: RunKey) -> None:
+        with self._lock:
+            old = self._entries.pop(rk, None)
+            if old is not None:
+                self._points -= len(old.series)
 
     def drop_run(self, run_id: int) -> None:
         with self._lock:

@@ -42,6 +42,14 @@ class StoreSink:
         except OperationalError as e:  # unreachable, restarting, locked past busy_timeout
             raise SinkUnavailable(f"database unavailable: {e}") from e
 
+    def rewind_metrics(self, run_id: int, after_step: int) -> int:
+        from sqlalchemy.exc import OperationalError
+
+        try:
+            return self.store.rewind_metrics(run_id, after_step)
+        except OperationalError as e:
+            raise SinkUnavailable(f"database unavailable: {e}") from e
+
     def log_params(self, run_id: int, params: dict) -> None:
         self.store.log_params(run_id, params)
 
@@ -101,6 +109,11 @@ class HttpSink:
             headers={"Content-Type": "application/json", "Idempotency-Key": batch_id},
         )
         return int(r.json().get("written", 0))
+
+    def rewind_metrics(self, run_id: int, after_step: int) -> int:
+        body = {"after_step": after_step}
+        r = self._call("POST", f"/api/runs/{run_id}/metrics/rewind", json=body)
+        return int(r.json().get("discarded", 0))
 
     def log_params(self, run_id: int, params: dict) -> None:
         self._call("POST", f"/api/runs/{run_id}/params", json={"params": params})

@@ -19,7 +19,7 @@ from storage.db import make_engine, make_sessionmaker, normalize_url
 from storage.errors import Conflict, InvalidBatch, NotFound
 from storage.models import utcnow
 from storage.params import flatten, param_text
-from storage.series import parse_points
+from storage.series import MAX_STEP, parse_points
 from storage.series_cache import SeriesCache
 
 RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
@@ -283,12 +283,33 @@ class Store:
         with self.write_engine.begin() as conn:
             return metrics.write_batch(conn, run_id, batch, batch_id)
 
+    def rewind_metrics(self, run_id: int, after_step: int) -> int:
+        """Drop the run's metric points with step > `after_step`; returns how many went.
+
+        A trainer resumed from its checkpoint at `after_step` calls this before it logs again,
+        so an interval its killed predecessor had logged past the checkpoint is stored once.
+        """
+        if type(after_step) is not int or not -1 <= after_step <= MAX_STEP:
+            raise InvalidBatch(f"after_step must be an integer from -1 to {MAX_STEP}", "after_step")
+        with self.write_engine.begin() as conn:
+            dropped, _ = metrics.rewind(conn, run_id, after_step)
+        self.series_cache.drop_run(run_id)
+        return dropped
+
     def read_series(self, run_ids, keys=None, x="step", after_step=None, max_points=1000):
         ids = [run_ids] if isinstance(run_ids, int) else list(run_ids)
-        with self.engine.connect() as conn:
+        with self._snapshot() as conn:
             return metrics.read_series(
                 conn, ids, keys, x, after_step, max_points, self.series_cache
             )
+
+    def _snapshot(self):  # noqa: ANN202 - a connection context
+        """A read connection whose statements all see one snapshot (SQLite's BEGIN already does;
+        PostgreSQL's default READ COMMITTED would give each statement its own)."""
+        conn = self.engine.connect()
+        if self.dialect == "postgresql":
+            conn = conn.execution_options(isolation_level="REPEATABLE READ")
+        return conn
 
     def read_full(self, run_id: int, keys=None):
         with self.engine.connect() as conn:

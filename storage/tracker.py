@@ -122,6 +122,21 @@ class Tracker:
             raise RuntimeError("call start_run() first")
         return self.run_id
 
+    def rewind(self, step: int) -> int:
+        """Forget this run's metric points after `step`; returns how many were stored.
+
+        For a resume from a checkpoint at `step`: the steps after it are logged again, so what an
+        earlier attempt stored for them would otherwise be there twice. Everything buffered or
+        spilled so far (an earlier attempt's spill file included) is sent first, so none of it
+        can arrive after the rewind.
+        """
+        run = self._need_run()
+        if not self.flush():
+            raise SinkUnavailable(
+                f"could not send the buffered points before rewinding: {self.last_error}"
+            )
+        return int(self._call(lambda: self.sink.rewind_metrics(run, int(step))))
+
     def log_params(self, params: Mapping[str, Any]) -> None:
         run = self._need_run()
         self._call(lambda: self.sink.log_params(run, dict(params)))

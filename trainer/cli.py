@@ -8,6 +8,7 @@ option or value prints one line naming it and exits with code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import types
 import typing
@@ -125,6 +126,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.resume and not trainer.resume():
             print(f"run {tracker.run_id} has no checkpoint; starting from step 0", flush=True)
         trainer.run()
+    except KeyboardInterrupt:  # Ctrl-C twice: the person chose to quit without the checkpoint
+        print("interrupted: quit without writing a checkpoint", file=sys.stderr, flush=True)
+        tracker.call_timeout_s = tracker.close_timeout_s = 5.0  # no long waits on the way out
+        with contextlib.suppress(Exception):
+            tracker.log_event("interrupted", {"message": "quit by a second Ctrl-C"})
+            tracker.set_status("cancelled")
+        tracker.close()
+        return 130
     except BaseException as e:
         tracker.log_event("error", {"type": type(e).__name__, "message": str(e)})
         tracker.set_status("failed")

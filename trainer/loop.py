@@ -10,7 +10,6 @@ networks): a resumed run refills ``learning_starts`` steps with the restored pol
 from __future__ import annotations
 
 import random
-import signal
 import sys
 import tempfile
 import time
@@ -27,6 +26,7 @@ from trainer.learner import METRICS_EVERY, Learner, wants_compile
 from trainer.methods import get_method
 from trainer.recording import create_recorder
 from trainer.replay import SequenceReplay, Transitions
+from trainer.stopping import StopRequest
 
 
 def resolve_device(name: str) -> torch.device:
@@ -90,7 +90,7 @@ class Trainer:
         self.learn_from = cfg.learning_starts  # env step at which updates start (or restart)
         self.update_base = 0  # learner updates done before learn_from
         self.last_eval: dict[str, float] = {}
-        self._stop = False
+        self.last_eval_step: int | None = None  # env step of the last evaluation
         self._means = _Mean()
         self._episodes: list[dict[str, float]] = []
         self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
@@ -107,48 +107,62 @@ class Trainer:
         self.learner.load_state_dict(state["learner"])
         self.env_steps = int(state["env_steps"])
         self.last_eval = state.get("last_eval", {})
+        self.last_eval_step = state.get("last_eval_step")
         self.learn_from = self.env_steps + self.cfg.learning_starts
         self.update_base = self.learner.updates
         if self.actor:
             self.actor.policy.load(self.learner.policy_weights())
-        self._print(f"resumed from {arts[-1]['path']} at step {self.env_steps}")
+        # What an earlier attempt logged after its checkpoint (it was killed before the next one)
+        # is logged again from here on: drop it, so that no step is stored twice.
+        dropped = self.tracker.rewind(self.env_steps)
+        note = f"; discarded {dropped} points logged after it" if dropped else ""
+        self._print(f"resumed from {arts[-1]['path']} at step {self.env_steps}{note}")
         return True
 
     def run(self) -> str:
-        """Train to ``cfg.steps`` env steps; returns the final status ("succeeded"/"cancelled")."""
-        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-        self.tracker.set_status("running")
-        self._t0, self._steps0, self._updates0 = time.time(), self.env_steps, self.learner.updates
-        self._next = {
-            "log": self._after(self.cfg.log_every),
-            "eval": self._after(self.cfg.eval_every),
-            "ckpt": self._after(self.cfg.checkpoint_every),
-        }
-        pool = None
-        try:
-            if self.actor is None:
-                pool = ActorPool(self.cfg, self.learner.policy_weights())
-            while self.env_steps < self.cfg.steps and not self._stop:
-                if pool is None:
-                    self._collect_inprocess()
-                else:
-                    self._collect_pool(pool)
-                self._periodic()
-        finally:
-            if pool is not None:
-                pool.close()
-            for s, h in old.items():
-                signal.signal(s, h)
-        status = "cancelled" if self._stop else "succeeded"
-        if not self._stop:
-            self._evaluate()
-        if self._means.n or self._episodes:  # what the last interval left unlogged
-            self._log_interval()
-        if self.recorder:
-            self.recorder.close()
-        self.checkpoint()
-        self.tracker.set_status(status)
-        self._print(f"{status} at step {self.env_steps}")
+        """Train to ``cfg.steps`` env steps; returns the final status ("succeeded"/"cancelled").
+
+        SIGTERM/SIGINT stop the loop; their handler (trainer/stopping.py) stays installed until
+        the checkpoint and the final status are stored, so a second signal cannot cut them short.
+        """
+        with StopRequest() as stop:
+            self.tracker.set_status("running")
+            self._t0, self._steps0, self._updates0 = (
+                time.time(),
+                self.env_steps,
+                self.learner.updates,
+            )
+            self._next = {
+                "log": self._after(self.cfg.log_every),
+                "eval": self._after(self.cfg.eval_every),
+                "ckpt": self._after(self.cfg.checkpoint_every),
+            }
+            pool = None
+            try:
+                if self.actor is None:
+                    pool = ActorPool(self.cfg, self.learner.policy_weights())
+                while self.env_steps < self.cfg.steps and not stop:
+                    if pool is None:
+                        self._collect_inprocess()
+                    else:
+                        self._collect_pool(pool)
+                    self._periodic()
+            finally:
+                if pool is not None:
+                    pool.close()
+            if stop:
+                self._print(f"{stop.describe()} at step {self.env_steps}")
+            elif self.last_eval_step != self.env_steps:  # the periodic one may have just run
+                self._evaluate()
+            if self._means.n or self._episodes:  # what the last interval left unlogged
+                self._log_interval()
+            if self.recorder:
+                self.recorder.close()
+            self.checkpoint()
+            status = "cancelled" if stop else "succeeded"
+            self.tracker.set_status(status)
+            ignored = f" (ignored {stop.repeats} more {stop.requested})" if stop.repeats else ""
+        self._print(f"{status} at step {self.env_steps}{ignored}")
         return status
 
     def checkpoint(self) -> str:
@@ -156,9 +170,13 @@ class Trainer:
             "learner": self.learner.state_dict(),
             "env_steps": self.env_steps,
             "last_eval": self.last_eval,
+            "last_eval_step": self.last_eval_step,
             "config": self.cfg.model_dump(mode="json"),
         }
         name = f"checkpoints/step_{self.env_steps}.pt"
+        # Every point logged up to this step is stored before the checkpoint that covers it is
+        # registered: a resume from it (which discards the points after it) then loses none.
+        self.tracker.flush(timeout_s=self.tracker.call_timeout_s)
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "checkpoint.pt"
             torch.save(state, path)
@@ -260,15 +278,12 @@ class Trainer:
         self.eval_policy.load(self.learner.policy_weights())
         observer = self.recorder.observer() if self.recorder else None
         metrics = evaluate(self.eval_env, self.eval_policy, self.cfg, observer)
-        self.last_eval = metrics
+        self.last_eval, self.last_eval_step = metrics, self.env_steps
         self.tracker.log_metrics(metrics, step=self.env_steps)
         if self.recorder:
             self.recorder.after_evaluation(self.env_steps, self.learner.updates)
             self.recorder.log_metrics(metrics, self.env_steps, self.learner.updates)
         self.tracker.log_event("eval", metrics, step=self.env_steps)
-
-    def _on_signal(self, signum: int, frame: Any) -> None:
-        self._stop = True
 
     def _compile_failed(self, reason: str) -> None:
         """The learner fell back to eager mode: say so in the run's events, not only stderr."""

@@ -272,6 +272,15 @@ class JobQueue:
             job_id, {"worker": old_worker, "state": ACTIVE}, worker=worker, heartbeat_at=utcnow()
         )
 
+    def run_status(self, run_id: int | None) -> str | None:
+        """The status of a job's run (None when it has none or it was deleted)."""
+        if run_id is None:
+            return None
+        try:
+            return self.store.get_run(run_id).status
+        except NotFound:
+            return None
+
     def set_run_status(self, run_id: int | None, status: str) -> None:
         """Mirror a job's state in its run (a deleted run is no error)."""
         if run_id is not None:

@@ -7,9 +7,11 @@ scheduler as `host:pid:token`. Its owner counts as gone when
   - its heartbeat is older than `lost_after` seconds (any host; the only signal across machines).
 Such a job is lost. A Ray attempt lives on the cluster, so a Ray scheduler re-attaches to it
 instead. A local attempt whose trainer somehow survived its owner is stopped first (SIGTERM: it
-checkpoints), so that two trainers never write one run. Then, per ANYCOST_ON_LOST, the job is
-requeued — the next attempt attaches to the same run with `--resume`, continuing from its last
-checkpoint with every stored metric kept — or failed.
+checkpoints), so that two trainers never write one run. A job whose run already says
+"succeeded" (the trainer finished; its server died before it saw the exit) ends succeeded; any
+other is, per ANYCOST_ON_LOST, requeued — the next attempt attaches to the same run with
+`--resume`, continuing from its last checkpoint (points logged after it are dropped, since it
+logs those steps again) — or failed.
 """
 
 from __future__ import annotations
@@ -126,6 +128,11 @@ class Recovery:
         """Requeue (or fail) one lost job; a job being cancelled simply ends cancelled."""
         if job.state == "cancelling":
             self._end(job, "cancelled", f"lost while cancelling: {reason}")
+        elif self.queue.run_status(job.run_id) == "succeeded":
+            # The trainer finished and said so in its run; only its exit went unseen (the server
+            # died first). Running it again would evaluate and log its last step a second time.
+            if self.queue.finish(job.id, job.worker or "", "succeeded", None, None):
+                log.warning("job %s had succeeded while %s; marked succeeded", job.id, reason)
         elif self.on_lost == "requeue":
             if self.queue.requeue(job.id, job.worker, f"requeued: {reason}"):
                 log.warning("job %s lost (%s); requeued to resume", job.id, reason)

@@ -20,6 +20,8 @@ from backend.deps import SettingsDep, StoreDep
 from backend.errors import BodyTooLarge, field_error
 from backend.schemas import (
     MetricKeysPublic,
+    MetricsRewind,
+    MetricsRewound,
     MetricSummary,
     MetricsWritten,
     MultiRunSeriesPublic,
@@ -107,6 +109,13 @@ async def write_metrics(
     # Parsing and the SQL both run in a worker thread so the event loop keeps serving.
     written = await run_in_threadpool(_parse_and_write, store, run_id, body, idempotency_key)
     return MetricsWritten(written=written)
+
+
+@router.post("/runs/{run_id}/metrics/rewind")
+def rewind_metrics(run_id: int, body: MetricsRewind, store: StoreDep) -> MetricsRewound:
+    """Drop the run's points after a step, for a trainer resumed from its checkpoint there: it
+    logs those steps again, so each is stored once. Live streams get a `resync` event."""
+    return MetricsRewound(discarded=store.rewind_metrics(run_id, body.after_step))
 
 
 @router.get("/runs/{run_id}/metrics", response_model=RunSeriesPublic)

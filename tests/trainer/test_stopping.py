@@ -1,0 +1,129 @@
+"""A trainer process asked to stop: repeated SIGTERMs (what a SIGKILLed server's parent-death
+signal delivers) cannot cut its checkpoint short, and a trainer killed outright is resumed with
+every metric step stored once."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_smoke import FAST
+
+from backend.jobs.command import config_args
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.timeout(120)
+
+
+def _trainer(data: Path, *extra: str, **config: Any) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "trainer", *config_args({**FAST, **config})]
+    cmd += ["--data-dir", str(data), *extra]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"}
+    return subprocess.Popen(
+        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+
+
+def _read_until(proc: subprocess.Popen, done: Callable[[str], bool]) -> list[str]:
+    lines: list[str] = []
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        lines.append(line.rstrip("\n"))
+        if done(line):
+            return lines
+    raise AssertionError(f"trainer ended ({proc.wait()}) first:\n" + "\n".join(lines))
+
+
+def _query(data: Path, sql: str, *args: Any) -> list[tuple]:
+    with sqlite3.connect(data / "anycost.db") as db:
+        return db.execute(sql, args).fetchall()
+
+
+def _duplicates(data: Path, run: int) -> int:
+    """(key, step) pairs stored more than once, over every chunk of the run."""
+    import numpy as np
+
+    rows = _query(data, "SELECT key, steps FROM metrics WHERE run_id = ?", run)
+    pairs = [(k, int(s)) for k, blob in rows for s in np.frombuffer(blob, "<i8")]
+    return len(pairs) - len(set(pairs))
+
+
+def test_two_sigterms_10_ms_apart_still_end_with_a_checkpoint(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    # no learner updates: the env steps fly, and the stop lands mid-run
+    proc = _trainer(data, steps=1_000_000, learning_starts=1_000_000, log_every=500)
+    try:
+        _read_until(proc, lambda line: line.startswith("step 1000/"))
+        proc.send_signal(signal.SIGTERM)
+        time.sleep(0.01)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out
+    lines = out.strip().splitlines()
+    stop = next(x for x in lines if x.startswith("stopping (SIGTERM): writing a checkpoint at"))
+    step = int(stop.rsplit(" ", 1)[1])
+    assert lines[-1] == f"cancelled at step {step} (ignored 1 more SIGTERM)"
+    ((status,),) = _query(data, "SELECT status FROM runs WHERE id = 1")
+    assert status == "cancelled"
+    ckpts = _query(data, "SELECT step, path FROM artifacts WHERE kind = 'checkpoint'")
+    assert ckpts == [(step, f"checkpoints/step_{step}.pt")]
+    assert (data / "runs" / "1" / f"checkpoints/step_{step}.pt").stat().st_size > 0
+
+
+def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
+    tmp_path: Path,
+) -> None:
+    data = tmp_path / "data"
+    config: dict[str, Any] = dict(
+        steps=400,
+        learning_starts=100,
+        log_every=20,
+        checkpoint_every=200,
+        eval_every=400,
+        updates_per_step=0.25,
+    )
+    first = _trainer(data, **config)
+    try:
+        _read_until(first, lambda line: line.startswith("step 260/"))
+        # the tracker writes once a second: wait until it stored steps past the checkpoint at 200
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            (got,) = _query(data, "SELECT max(step_max) FROM metrics")
+            if (got[0] or 0) >= 240:
+                break
+            time.sleep(0.05)
+        first.kill()  # no checkpoint, no final status: a crash
+        first.wait(10)
+    finally:
+        first.kill()
+    ((ckpt,),) = _query(data, "SELECT max(step) FROM artifacts WHERE kind = 'checkpoint'")
+    ((stored,),) = _query(data, "SELECT max(step_max) FROM metrics")
+    assert stored > ckpt  # the dead attempt left points after its last checkpoint
+
+    second = _trainer(data, "--run-id", "1", "--resume", **config)
+    out, _ = second.communicate(timeout=100)
+    assert second.returncode == 0, out
+    assert f"resumed from checkpoints/step_{ckpt}.pt at step {ckpt}; discarded" in out
+    assert "succeeded at step 400" in out
+    assert _duplicates(data, 1) == 0
+    steps = _query(
+        data, "SELECT step FROM latest_metrics WHERE run_id = 1 AND key = 'env/steps_per_s'"
+    )
+    ((count,),) = _query(
+        data, "SELECT count FROM latest_metrics WHERE run_id = 1 AND key = 'env/steps_per_s'"
+    )
+    assert steps == [(400,)] and count == 400 // 20  # one point per log interval, none twice
+    ((eval_points,),) = _query(
+        data, "SELECT count FROM latest_metrics WHERE key = 'eval/sampled/reward_full'"
+    )
+    assert eval_points == 1  # the final evaluation at step 400, once
