@@ -3,6 +3,13 @@
 Polling `Store.changes_since` (rather than hooking the API's own writes) means points written by
 trainers that use the store directly reach the browser too. One poller serves every subscriber,
 so a hundred open dashboards cost one query per interval, not a hundred.
+
+Each subscriber's backlog is bounded in bytes (and messages): a client that reads slower than
+the store is written to cannot grow the server's memory. When a message would cross the bound,
+the backlog is replaced by one `resync` message and the stream goes on; the client refetches
+over REST, which covers everything dropped (later messages repeat some of it; clients replace a
+repeated step). A `rewind` event (a resumed trainer dropped its run's points after a step) is
+sent as a `resync` for that run too, since points the client holds are gone from the store.
 """
 
 from __future__ import annotations
@@ -22,25 +29,70 @@ from storage import Store
 log = logging.getLogger("anycost.live")
 
 
+# Bytes a queued message costs besides its JSON text (the objects around it), so that a flood of
+# tiny messages is bounded too.
+MESSAGE_OVERHEAD = 200
+
+
 @dataclass(frozen=True)
 class Message:
     """One SSE message, its JSON encoded once however many subscribers receive it."""
 
     event: str
-    run_id: int
+    run_id: int | None
     data: str
+
+    @property
+    def size(self) -> int:
+        return len(self.data) + MESSAGE_OVERHEAD
+
+
+def resync_message(run_id: int | None, reason: str, **detail: Any) -> Message:
+    """Tells a client to refetch (one run's state, or everything when `run_id` is None)."""
+    return Message("resync", run_id, _dumps({"run_id": run_id, "reason": reason, **detail}))
 
 
 @dataclass(eq=False)
 class Subscription:
-    """A subscriber's queue; `run_id=None` means every run."""
+    """A subscriber's queue, bounded by `max_bytes` and `max_messages`; `run_id=None` means
+    every run."""
 
     run_id: int | None
-    queue: asyncio.Queue[Message | None] = field(repr=False)
-    dropped: bool = False
+    max_bytes: int = 8 << 20
+    max_messages: int = 1000
+    queue: asyncio.Queue[Message | None] = field(default_factory=asyncio.Queue, repr=False)
+    queued_bytes: int = 0
+    resyncs: int = 0  # how often its backlog was replaced by a resync
 
-    def wants(self, run_id: int) -> bool:
+    def wants(self, run_id: int | None) -> bool:
         return self.run_id is None or self.run_id == run_id
+
+    def offer(self, msg: Message) -> None:
+        """Queue `msg`, or — past the bounds — replace the backlog (and `msg`) by a resync."""
+        if self.queued_bytes + msg.size > self.max_bytes or self.queue.qsize() >= self.max_messages:
+            while not self.queue.empty():
+                self.queue.get_nowait()
+            self.queued_bytes = 0
+            self.resyncs += 1
+            self._put(resync_message(self.run_id, "behind"))
+            if self.queued_bytes + msg.size > self.max_bytes:
+                return  # the refetch the resync asks for covers it
+        self._put(msg)
+
+    def _put(self, msg: Message) -> None:
+        self.queue.put_nowait(msg)
+        self.queued_bytes += msg.size
+
+    def end(self) -> None:
+        """Wake the stream with the end marker (it closes; the browser reconnects)."""
+        self.queue.put_nowait(None)
+
+    async def next(self) -> Message | None:
+        """The next message, or None at the end of the stream."""
+        msg = await self.queue.get()
+        if msg is not None:
+            self.queued_bytes -= msg.size
+        return msg
 
 
 def _dumps(obj: Any) -> str:
@@ -62,7 +114,10 @@ def messages_from_changes(points_by_run: dict[int, Any], events: Iterable[Any]) 
         e = _payload(ev)
         run_id = int(e["run_id"])
         payload = e.get("payload") or {}
-        if e["kind"] == "status":
+        if e["kind"] == "rewind":
+            detail = {k: payload.get(k) for k in ("after_step", "discarded")}
+            out.append(resync_message(run_id, "rewind", **detail))
+        elif e["kind"] == "status":
             body = {"run_id": run_id, "status": payload.get("status"), **payload}
             out.append(Message("status", run_id, _dumps(body)))
         elif e["kind"] == "artifact":
@@ -75,10 +130,17 @@ def messages_from_changes(points_by_run: dict[int, Any], events: Iterable[Any]) 
 class LiveHub:
     """Polls the store every `interval` seconds while anyone listens and fans changes out."""
 
-    def __init__(self, store: Store, interval: float = 0.2, queue_size: int = 1000):
+    def __init__(
+        self,
+        store: Store,
+        interval: float = 0.2,
+        queue_size: int = 1000,
+        queue_bytes: int = 8 << 20,
+    ):
         self.store = store
         self.interval = interval
         self.queue_size = queue_size
+        self.queue_bytes = queue_bytes
         self._subs: set[Subscription] = set()
         self._task: asyncio.Task[None] | None = None
         self._cursors: tuple[Any, Any] | None = None
@@ -114,7 +176,7 @@ class LiveHub:
 
     async def subscribe(self, run_id: int | None = None) -> Subscription:
         """Register a subscriber; it receives every change stored after this returns."""
-        sub = Subscription(run_id, asyncio.Queue(maxsize=self.queue_size))
+        sub = Subscription(run_id, self.queue_bytes, self.queue_size)
         async with self._lock:
             if self._cursors is None:
                 self._cursors = await run_in_threadpool(self.store.current_cursors)
@@ -125,24 +187,14 @@ class LiveHub:
         self._subs.discard(sub)
 
     def _close(self, sub: Subscription) -> None:
-        """Unsubscribe and wake the stream with the end marker (making room for it if full)."""
         self._subs.discard(sub)
-        if sub.queue.full():
-            sub.queue.get_nowait()
-        sub.queue.put_nowait(None)
+        sub.end()
 
     def publish(self, messages: Iterable[Message]) -> None:
         for msg in messages:
             for sub in list(self._subs):
-                if not sub.wants(msg.run_id):
-                    continue
-                try:
-                    sub.queue.put_nowait(msg)
-                except asyncio.QueueFull:
-                    # A subscriber that cannot keep up is cut off rather than allowed to stall
-                    # everyone; its EventSource reconnects and re-reads history over REST.
-                    sub.dropped = True
-                    self._close(sub)
+                if sub.wants(msg.run_id):
+                    sub.offer(msg)
 
     async def _run(self) -> None:
         while True:

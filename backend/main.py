@@ -22,7 +22,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """A new app over the store named by `settings` (the schema must already be migrated)."""
     settings = settings or Settings()
     store = Store(settings.database_url, settings.data_dir)
-    hub = LiveHub(store, settings.stream_poll_interval, settings.stream_queue_size)
+    hub = LiveHub(
+        store,
+        settings.stream_poll_interval,
+        settings.stream_queue_size,
+        settings.stream_queue_bytes,
+    )
     jobs = JobsRuntime(settings, store)
 
     @asynccontextmanager

@@ -1,10 +1,13 @@
-"""The live hub on its own: one poll fans out to the right subscribers, a slow one is cut off."""
+"""The live hub on its own: one poll fans out to the right subscribers; a slow one is bounded in
+bytes and told to resync; a rewound run is a resync too."""
 
 from __future__ import annotations
 
 import asyncio
 import json
 from pathlib import Path
+
+import numpy as np
 
 from backend.live import LiveHub, Message
 from storage import Store
@@ -40,7 +43,7 @@ def test_one_poll_fans_out_by_run(db_url: str, tmp_path: Path) -> None:
     assert kinds == sorted([("metrics", a), ("metrics", b), ("status", b)])
 
 
-def test_slow_subscriber_is_cut_off_and_others_continue(db_url: str, tmp_path: Path) -> None:
+def test_slow_subscriber_gets_a_resync_and_others_continue(db_url: str, tmp_path: Path) -> None:
     store = Store(db_url, tmp_path)
     rid = store.create_run().id
 
@@ -58,9 +61,76 @@ def test_slow_subscriber_is_cut_off_and_others_continue(db_url: str, tmp_path: P
         slow_msgs, fast_msgs, still_subscribed = asyncio.run(scenario())
     finally:
         store.close()
-    assert slow_msgs[-1] is None  # the end marker: its stream closes and the browser reconnects
+    # the backlog went, one resync took its place, and what came after it follows
+    assert [m.event for m in slow_msgs] == ["resync", "metrics"]
+    assert json.loads(slow_msgs[0].data) == {"run_id": rid, "reason": "behind"}
     assert len(fast_msgs) == 4 and all(m is not None for m in fast_msgs)
-    assert still_subscribed == 1
+    assert still_subscribed == 2  # nobody is cut off
+
+
+def test_a_reader_that_never_reads_costs_at_most_its_byte_bound(
+    db_url: str, tmp_path: Path
+) -> None:
+    store = Store(db_url, tmp_path)
+    rid = store.create_run().id
+    bound = 256 << 10
+    rng = np.random.default_rng(0)
+
+    async def scenario() -> tuple[list[int], list[Message], dict]:
+        hub = LiveHub(store, queue_bytes=bound)
+        stalled = await hub.subscribe(rid)
+        peaks = []
+        for batch in range(40):  # heavy ingest: 40 × 3 keys × 2,000 points ≈ 6 MB of JSON
+            steps = list(range(batch * 2000, (batch + 1) * 2000))
+            store.write_batch(
+                rid, {k: {"step": steps, "value": rng.random(2000).tolist()} for k in "abc"}
+            )
+            await hub.poll_once()
+            peaks.append(stalled.queued_bytes)
+        msgs = []  # now it reads: what does the client end up with?
+        while not stalled.queue.empty():
+            msgs.append(await stalled.next())
+        return peaks, msgs, {"left": stalled.queued_bytes, "resyncs": stalled.resyncs}
+
+    try:
+        peaks, msgs, state = asyncio.run(scenario())
+        assert max(peaks) <= bound and state["left"] == 0
+        assert state["resyncs"] > 0 and msgs[0].event == "resync"
+        # a client: refetch on resync, then merge later points by step (a repeated step replaces)
+        curves: dict[str, dict[int, float]] = {}
+        for m in msgs:
+            if m.event == "resync":
+                full = store.read_series(rid, max_points=None)[rid]
+                curves = {k: dict(zip(s["step"], s["value"], strict=True)) for k, s in full.items()}
+            else:
+                for k, s in json.loads(m.data)["series"].items():
+                    curves[k].update(zip(s["step"], s["value"], strict=True))
+        stored = store.read_series(rid, max_points=None)[rid]
+        assert {k: list(c) for k, c in curves.items()} == {k: s["step"] for k, s in stored.items()}
+        assert all(len(c) == 80_000 for c in curves.values())
+    finally:
+        store.close()
+
+
+def test_a_rewound_run_sends_its_subscribers_a_resync(db_url: str, tmp_path: Path) -> None:
+    store = Store(db_url, tmp_path)
+    rid = store.create_run().id
+    store.write_batch(rid, {"k": {"step": [1, 2, 3], "value": [1.0, 2.0, 3.0]}})
+
+    async def scenario() -> list[Message | None]:
+        hub = LiveHub(store)
+        sub = await hub.subscribe(rid)
+        store.rewind_metrics(rid, 1)
+        await hub.poll_once()
+        return drain(sub.queue)
+
+    try:
+        msgs = asyncio.run(scenario())
+    finally:
+        store.close()
+    assert [(m.event, json.loads(m.data)) for m in msgs if m is not None] == [
+        ("resync", {"run_id": rid, "reason": "rewind", "after_step": 1, "discarded": 2})
+    ]
 
 
 def test_nothing_is_replayed_after_everyone_left(db_url: str, tmp_path: Path) -> None:

@@ -1,7 +1,10 @@
 """Live streams (Server-Sent Events): new points, status changes, artifacts and events as stored.
 
 Events: `metrics` {"run_id", "series": {key: {step, value, wall_time}}}, `status` {"run_id",
-"status"}, `artifact` {"run_id", "artifact"}, `event` (any other run event). A first `ready`
+"status"}, `artifact` {"run_id", "artifact"}, `event` (any other run event), and `resync`
+{"run_id" (null: every run), "reason"}: refetch that state over REST, because the client fell
+so far behind that its backlog (ANYCOST_STREAM_QUEUE_BYTES) was dropped (reason "behind"), or a
+resumed trainer dropped the run's points after "after_step" (reason "rewind"). A first `ready`
 event says the subscription is live (a client that loads history on `ready` misses no point);
 a `: ping` comment follows every 15 s of silence.
 """
@@ -33,7 +36,7 @@ async def _messages(hub: LiveHub, run_id: int | None) -> AsyncIterator[ServerSen
     sub = await hub.subscribe(run_id)
     try:
         yield ServerSentEvent(event="ready", raw_data="{}", retry=RETRY_MS)
-        while (msg := await sub.queue.get()) is not None:
+        while (msg := await sub.next()) is not None:
             yield ServerSentEvent(raw_data=msg.data, event=msg.event)
     finally:
         hub.unsubscribe(sub)

@@ -1,10 +1,11 @@
 /**
  * Live updates over the backend's Server-Sent Events (/api/stream, /api/runs/{id}/stream).
- * EventSource reconnects by itself; after a reconnect the view is told so it can re-read what
- * it missed over REST. The header's live dot shows whether every open stream is connected.
+ * EventSource reconnects by itself; after a reconnect, or a `resync` event (the server dropped
+ * the backlog of a client that fell behind, or a resumed run dropped points), the view is told
+ * so it can re-read its state over REST. The header's live dot shows whether every open stream is connected.
  */
 
-import type { StreamArtifact, StreamMetrics, StreamStatus } from "./types";
+import type { StreamArtifact, StreamMetrics, StreamResync, StreamStatus } from "./types";
 
 export interface StreamHandlers {
   metrics?: (m: StreamMetrics) => void;
@@ -15,6 +16,9 @@ export interface StreamHandlers {
   opened?: () => void;
   /** the stream came back after a drop: refetch state */
   reconnected?: () => void;
+  /** the server says what this view holds may be stale (see StreamResync): refetch it.
+   * Without this handler, `reconnected` is called. */
+  resync?: (r: StreamResync) => void;
 }
 
 const open = new Map<EventSource, boolean>();
@@ -50,6 +54,7 @@ export function subscribe(url: string, h: StreamHandlers): () => void {
   es.addEventListener("status", parse(h.status));
   es.addEventListener("artifact", parse(h.artifact));
   es.addEventListener("event", parse(h.event));
+  es.addEventListener("resync", parse<StreamResync>((r) => (h.resync ? h.resync(r) : h.reconnected?.())));
   // `ready` comes once the server has registered the subscription (onopen fires when headers
   // arrive, which can be a moment earlier): history read over REST after it misses no point.
   es.addEventListener("ready", () => {

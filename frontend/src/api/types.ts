@@ -70,3 +70,11 @@ export interface StreamArtifact {
   run_id: number;
   artifact: Partial<Artifact>;
 }
+/** Refetch over REST: the client fell behind and its backlog was dropped ("behind"), or the run's
+ * points after `after_step` were dropped by a resumed trainer ("rewind"). run_id null: every run. */
+export interface StreamResync {
+  run_id: number | null;
+  reason: "behind" | "rewind";
+  after_step?: number;
+  discarded?: number;
+}

@@ -44,6 +44,11 @@ export class CurveSet {
     return this.curves.get(key)?.step.x.length ?? 0;
   }
 
+  /** Forget every curve (before a full refetch: points the store dropped must go too). */
+  clear(): void {
+    this.curves.clear();
+  }
+
   /** Add points of every key in `series`; returns the keys that were new. */
   add(series: Record<string, WireSeries>): string[] {
     const fresh: string[] = [];

@@ -215,6 +215,11 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     void rerun.refresh();
   };
 
+  const reload = () => {
+    curves.clear();
+    return loadAll();
+  };
+
   // History is read once the stream is open, so no point falls between the two (a point seen by
   // both is stored once: curves replace a repeated step). Without a stream, read it anyway.
   let loaded = false;
@@ -248,7 +253,10 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
       void renderArtifacts();
       void rerun.refresh();
     },
-    reconnected: () => void loadAll(),
+    // After a drop or a resync the stored series may have lost points (a resumed run rewinds
+    // to its checkpoint), so the curves are read again from scratch, not merged.
+    reconnected: () => void reload(),
+    resync: (r) => (r.run_id === null || r.run_id === id) && void reload(),
   });
   const tick = setInterval(() => run?.status === "running" && renderHeader(), 5000);
   return () => {
