@@ -5,7 +5,9 @@ trainers that use the store directly reach the browser too. One poller serves ev
 so a hundred open dashboards cost one query per interval, not a hundred.
 
 Each subscriber's backlog is bounded in bytes (and messages): a client that reads slower than
-the store is written to cannot grow the server's memory. When a message would cross the bound,
+the store is written to cannot grow the server's memory (it leaves at most the bound unread, or
+one poll's messages when those alone are larger; each message is split to at most a quarter of
+the bound). When a poll's messages would cross the bound while earlier ones are still unread,
 the backlog is replaced by one `resync` message and the stream goes on; the client refetches
 over REST, which covers everything dropped (later messages repeat some of it; clients replace a
 repeated step). A `rewind` event (a resumed trainer dropped its run's points after a step) is
@@ -58,7 +60,7 @@ class Subscription:
     every run."""
 
     run_id: int | None
-    max_bytes: int = 8 << 20
+    max_bytes: int = 2 << 20
     max_messages: int = 1000
     queue: asyncio.Queue[Message | None] = field(default_factory=asyncio.Queue, repr=False)
     queued_bytes: int = 0
@@ -67,17 +69,27 @@ class Subscription:
     def wants(self, run_id: int | None) -> bool:
         return self.run_id is None or self.run_id == run_id
 
-    def offer(self, msg: Message) -> None:
-        """Queue `msg`, or — past the bounds — replace the backlog (and `msg`) by a resync."""
-        if self.queued_bytes + msg.size > self.max_bytes or self.queue.qsize() >= self.max_messages:
+    def offer(self, msgs: list[Message]) -> None:
+        """Queue one poll's messages; if messages of earlier polls are still unread and the
+        total crosses a bound, the backlog and these messages make way for one resync.
+
+        A client that reads each poll's messages before the next never gets a resync, however
+        large one poll's output is; one that stops reading holds at most the bounds (or a single
+        poll's output, when that alone is larger).
+        """
+        unread = self.queue.qsize()
+        size = sum(m.size for m in msgs)
+        if unread and (
+            self.queued_bytes + size > self.max_bytes or unread + len(msgs) > self.max_messages
+        ):
             while not self.queue.empty():
                 self.queue.get_nowait()
             self.queued_bytes = 0
             self.resyncs += 1
             self._put(resync_message(self.run_id, "behind"))
-            if self.queued_bytes + msg.size > self.max_bytes:
-                return  # the refetch the resync asks for covers it
-        self._put(msg)
+            return  # the refetch the resync asks for covers them
+        for m in msgs:
+            self._put(m)
 
     def _put(self, msg: Message) -> None:
         self.queue.put_nowait(msg)
@@ -103,12 +115,43 @@ def _payload(event: Any) -> dict[str, Any]:
     return event.to_dict() if hasattr(event, "to_dict") else dict(event)
 
 
-def messages_from_changes(points_by_run: dict[int, Any], events: Iterable[Any]) -> list[Message]:
+def metrics_messages(run_id: int, series: dict[str, Any], max_bytes: int) -> list[Message]:
+    """One run's new points as `metrics` messages of about `max_bytes` at most each.
+
+    The SSE layer holds a few encoded messages per client on top of its queue (FastAPI's producer
+    and keep-alive streams, the one being sent), so the size of one message bounds that too.
+    """
+    data = _dumps({"run_id": run_id, "series": series})
+    if len(data) <= max_bytes:
+        return [Message("metrics", run_id, data)]
+    total = sum(len(cols["step"]) for cols in series.values())
+    per = max(1, total * max_bytes // (2 * len(data)))  # points per message, with headroom
+    pieces: list[dict[str, Any]] = []
+    piece: dict[str, Any] = {}
+    count = 0
+    for key, cols in series.items():
+        i, n = 0, len(cols["step"])
+        while i < n:
+            take = min(per - count, n - i)
+            piece[key] = {c: v[i : i + take] for c, v in cols.items()}
+            i, count = i + take, count + take
+            if count == per:
+                pieces.append(piece)
+                piece, count = {}, 0
+    if piece:
+        pieces.append(piece)
+    return [Message("metrics", run_id, _dumps({"run_id": run_id, "series": p})) for p in pieces]
+
+
+def messages_from_changes(
+    points_by_run: dict[int, Any], events: Iterable[Any], max_message_bytes: int = 256 << 10
+) -> list[Message]:
     """Turn one `changes_since` result into SSE messages: metrics, status, artifact, event."""
     out = [
-        Message("metrics", int(run_id), _dumps({"run_id": int(run_id), "series": series}))
+        msg
         for run_id, series in points_by_run.items()
         if series
+        for msg in metrics_messages(int(run_id), series, max_message_bytes)
     ]
     for ev in events:
         e = _payload(ev)
@@ -135,7 +178,7 @@ class LiveHub:
         store: Store,
         interval: float = 0.2,
         queue_size: int = 1000,
-        queue_bytes: int = 8 << 20,
+        queue_bytes: int = 2 << 20,
     ):
         self.store = store
         self.interval = interval
@@ -191,10 +234,12 @@ class LiveHub:
         sub.end()
 
     def publish(self, messages: Iterable[Message]) -> None:
-        for msg in messages:
-            for sub in list(self._subs):
-                if sub.wants(msg.run_id):
-                    sub.offer(msg)
+        """Fan one poll's messages out (each subscriber gets its runs' share at once)."""
+        messages = list(messages)
+        for sub in list(self._subs):
+            mine = [m for m in messages if sub.wants(m.run_id)]
+            if mine:
+                sub.offer(mine)
 
     async def _run(self) -> None:
         while True:
@@ -227,4 +272,6 @@ class LiveHub:
             self.store.changes_since, self._cursors[0], self._cursors[1], run_ids
         )
         self._cursors = tuple(cursors)
-        self.publish(messages_from_changes(points, events))
+        # a message is at most a quarter of a subscriber's byte bound (256 KiB by default)
+        size = max(16 << 10, min(256 << 10, self.queue_bytes // 4))
+        self.publish(messages_from_changes(points, events, size))

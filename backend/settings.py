@@ -40,9 +40,9 @@ class Settings(BaseSettings):
     stream_queue_size: int = Field(1000, ge=1)
     """messages buffered per SSE subscriber; past it (or stream_queue_bytes) its backlog is
     replaced by one `resync` event and the client refetches"""
-    stream_queue_bytes: int = Field(8 << 20, ge=64 << 10)
-    """bytes of messages buffered per SSE subscriber (default 8 MiB): a slow client costs the
-    server at most this much, then gets a `resync` event instead of the backlog"""
+    stream_queue_bytes: int = Field(2 << 20, ge=64 << 10)
+    """bytes of messages left unread per SSE subscriber (default 2 MiB): a slow client costs the
+    server about this much (plus the message being sent), then gets a `resync` event instead"""
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
     """largest metrics request body accepted, in bytes (413 beyond it)"""
     max_viewers: int = Field(4, ge=1)

@@ -76,27 +76,39 @@ def test_a_reader_that_never_reads_costs_at_most_its_byte_bound(
     bound = 256 << 10
     rng = np.random.default_rng(0)
 
-    async def scenario() -> tuple[list[int], list[Message], dict]:
+    async def scenario() -> tuple[list[int], list[Message], list[Message], list[int], int]:
         hub = LiveHub(store, queue_bytes=bound)
-        stalled = await hub.subscribe(rid)
-        peaks = []
-        for batch in range(40):  # heavy ingest: 40 × 3 keys × 2,000 points ≈ 6 MB of JSON
-            steps = list(range(batch * 2000, (batch + 1) * 2000))
+        stalled, fast = await hub.subscribe(rid), await hub.subscribe(rid)
+        peaks, fast_got, polls = [], [], []
+        for batch in range(20):  # heavy ingest: each poll's message (~0.7 MB) > the bound
+            steps = list(range(batch * 5000, (batch + 1) * 5000))
             store.write_batch(
-                rid, {k: {"step": steps, "value": rng.random(2000).tolist()} for k in "abc"}
+                rid, {k: {"step": steps, "value": rng.random(5000).tolist()} for k in "abc"}
             )
             await hub.poll_once()
             peaks.append(stalled.queued_bytes)
+            polls.append(fast.queued_bytes)  # this poll's messages, as the fast one got them
+            while not fast.queue.empty():
+                fast_got.append(await fast.next())
         msgs = []  # now it reads: what does the client end up with?
         while not stalled.queue.empty():
             msgs.append(await stalled.next())
-        return peaks, msgs, {"left": stalled.queued_bytes, "resyncs": stalled.resyncs}
+        return peaks, msgs, fast_got, polls, stalled.queued_bytes
 
     try:
-        peaks, msgs, state = asyncio.run(scenario())
-        assert max(peaks) <= bound and state["left"] == 0
-        assert state["resyncs"] > 0 and msgs[0].event == "resync"
-        # a client: refetch on resync, then merge later points by step (a repeated step replaces)
+        peaks, msgs, fast_got, polls, left = asyncio.run(scenario())
+        # unread: the first poll's output (larger than the bound), then never over the bound
+        assert min(polls) > bound and peaks[0] == polls[0]
+        assert max(peaks[1:]) <= bound and left == 0
+        assert msgs[0].event == "resync" and json.loads(msgs[0].data)["reason"] == "behind"
+        # a reader that keeps up gets every point, however large one message is
+        assert {m.event for m in fast_got} == {"metrics"}
+        assert max(m.size for m in fast_got) <= bound // 4  # split: the SSE layer holds a few
+        got = [json.loads(m.data)["series"] for m in fast_got]
+        assert sorted(st for g in got for st in g.get("a", {}).get("step", [])) == list(
+            range(100_000)
+        )
+        # the stalled client: refetch on resync, then merge later points by step (replacing)
         curves: dict[str, dict[int, float]] = {}
         for m in msgs:
             if m.event == "resync":
@@ -107,7 +119,10 @@ def test_a_reader_that_never_reads_costs_at_most_its_byte_bound(
                     curves[k].update(zip(s["step"], s["value"], strict=True))
         stored = store.read_series(rid, max_points=None)[rid]
         assert {k: list(c) for k, c in curves.items()} == {k: s["step"] for k, s in stored.items()}
-        assert all(len(c) == 80_000 for c in curves.values())
+        assert {k: list(c.values()) for k, c in curves.items()} == {
+            k: s["value"] for k, s in stored.items()
+        }
+        assert all(len(c) == 100_000 for c in curves.values())
     finally:
         store.close()
 
