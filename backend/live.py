@@ -115,17 +115,19 @@ def _payload(event: Any) -> dict[str, Any]:
     return event.to_dict() if hasattr(event, "to_dict") else dict(event)
 
 
+# The most one point takes in a metrics message's JSON: step, value and wall time with commas.
+POINT_JSON_BYTES = 80
+
+
 def metrics_messages(run_id: int, series: dict[str, Any], max_bytes: int) -> list[Message]:
     """One run's new points as `metrics` messages of about `max_bytes` at most each.
 
     The SSE layer holds a few encoded messages per client on top of its queue (FastAPI's producer
     and keep-alive streams, the one being sent), so the size of one message bounds that too.
     """
-    data = _dumps({"run_id": run_id, "series": series})
-    if len(data) <= max_bytes:
-        return [Message("metrics", run_id, data)]
-    total = sum(len(cols["step"]) for cols in series.values())
-    per = max(1, total * max_bytes // (2 * len(data)))  # points per message, with headroom
+    per = max(1, max_bytes // POINT_JSON_BYTES)  # points per message
+    if sum(len(cols["step"]) for cols in series.values()) <= per:
+        return [Message("metrics", run_id, _dumps({"run_id": run_id, "series": series}))]
     pieces: list[dict[str, Any]] = []
     piece: dict[str, Any] = {}
     count = 0
