@@ -404,3 +404,23 @@ def test_a_run_with_one_evaluation_shows_its_point(page, dashboard: Dashboard) -
     assert drawn[0] > drawn[1] and drawn[2] == drawn[0], (
         f"no dot drawn at the single evaluation (opaque px {drawn})"
     )
+
+
+def test_run_page_drops_points_a_resumed_trainer_rewound(page, dashboard: Dashboard) -> None:
+    run = dashboard.api.post("/api/runs", json={"name": "rewound", "status": "running"}).json()
+    steps = list(range(0, 100, 10))
+    body = {"eval/reward": {"step": steps, "value": [s / 100 for s in steps]}}
+    dashboard.api.post(f"/api/runs/{run['id']}/metrics", json=body).raise_for_status()
+    page.goto(f"{dashboard.url}/runs/{run['id']}")
+    card = '.chart-card[data-key="eval/reward"]'
+    page.locator(f"{card} canvas").wait_for()
+    points = f"document.querySelector('{card}').dataset.points"
+    page.wait_for_function(f"{points} === '10'", timeout=5000)
+    # the trainer resumed from its checkpoint at step 40: the stream says resync, the page refetches
+    res = dashboard.api.post(f"/api/runs/{run['id']}/metrics/rewind", json={"after_step": 40})
+    assert res.json() == {"discarded": 5}
+    page.wait_for_function(f"{points} === '5'", timeout=5000)
+    again = {"eval/reward": {"step": [50], "value": [0.25]}}  # step 50, logged again
+    dashboard.api.post(f"/api/runs/{run['id']}/metrics", json=again).raise_for_status()
+    page.wait_for_function(f"{points} === '6'", timeout=5000)
+    assert page.locator('td[data-latest="reward"]').inner_text() == "0.250"
