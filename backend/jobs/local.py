@@ -7,7 +7,9 @@ scheduler sends SIGKILL when the grace period runs out.
 On Linux each trainer also asks the kernel for SIGTERM when the scheduler thread that started it
 dies (PR_SET_PDEATHSIG), so a backend killed with SIGKILL leaves no orphan trainer writing to a
 run nobody watches: the trainers checkpoint and exit, and the next start requeues and resumes
-them (backend/jobs/recovery.py). The request is made by a two-line launcher that then execs the
+them (backend/jobs/recovery.py). The kernel sends the signal each time the orphan is handed to a
+new parent: when the server dies, first to another of its still-running threads, then to init,
+so a trainer gets SIGTERM twice ~10 ms apart; trainer/stopping.py ignores the repeat. The request is made by a two-line launcher that then execs the
 trainer, rather than by a `preexec_fn`, which is unsafe in a threaded server.
 """
 
