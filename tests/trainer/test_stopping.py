@@ -80,6 +80,23 @@ def test_two_sigterms_10_ms_apart_still_end_with_a_checkpoint(tmp_path: Path) ->
     assert (data / "runs" / "1" / f"checkpoints/step_{step}.pt").stat().st_size > 0
 
 
+def test_ctrl_c_twice_quits_without_waiting_for_the_checkpoint(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    proc = _trainer(data, steps=1_000_000, learning_starts=1_000_000, log_every=500)
+    try:
+        _read_until(proc, lambda line: line.startswith("step 1000/"))
+        proc.send_signal(signal.SIGINT)
+        _read_until(proc, lambda line: line.startswith("stopping (SIGINT)"))
+        proc.send_signal(signal.SIGINT)  # while it writes the checkpoint
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, out
+    assert "interrupted: quit without writing a checkpoint" in out and "Traceback" not in out
+    ((status,),) = _query(data, "SELECT status FROM runs WHERE id = 1")
+    assert status == "cancelled"
+
+
 def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
     tmp_path: Path,
 ) -> None:
