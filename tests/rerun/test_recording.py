@@ -60,7 +60,7 @@ def rollout(recorded: RecordedRun, server: Server, tmp_path_factory) -> dict:
 
 def test_every_evaluation_is_recorded_with_its_states(recorded: RecordedRun):
     steps = sorted({a["step"] for a in recorded.files("rerun-rollout")})
-    assert steps == [150, 300]  # evaluations at 150 and 300 (the final one replaces 300's)
+    assert steps == [150, 300]  # evaluations at 150 and 300 (the last one is also the final one)
     assert sorted(a["step"] for a in recorded.files("rollout-states")) == steps
     assert sorted(a["step"] for a in recorded.files("lambda-heatmap")) == steps
     assert [a["path"] for a in recorded.files("rerun-training")] == ["rerun/training.rrd"]
@@ -121,7 +121,7 @@ def test_training_recording_has_one_heatmap_per_evaluation(recorded: RecordedRun
     hm = ents["/lambda/heatmap"]
     nx, ny = HEATMAP_SHAPE
     tensors = _column(hm["batches"], "Tensor:data")
-    assert len(tensors) == 3  # evaluations at 150, 300 and the final one
+    assert len(tensors) == 2  # evaluations at 150 and 300 (not again at the end)
     for t in tensors:
         assert t[0]["shape"] == [ny, nx]
         lam = np.asarray(t[0]["buffer"])
