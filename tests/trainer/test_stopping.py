@@ -102,23 +102,20 @@ def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
 ) -> None:
     data = tmp_path / "data"
     config: dict[str, Any] = dict(
-        steps=400,
-        learning_starts=100,
-        log_every=20,
-        checkpoint_every=200,
-        eval_every=400,
-        updates_per_step=0.25,
+        learning_starts=100, log_every=20, checkpoint_every=200, updates_per_step=0.25
     )
-    first = _trainer(data, **config)
+    first = _trainer(data, steps=1_000_000, eval_every=1_000_000, **config)
     try:
-        _read_until(first, lambda line: line.startswith("step 260/"))
-        # the tracker writes once a second: wait until it stored steps past the checkpoint at 200
-        deadline = time.monotonic() + 30
+        _read_until(first, lambda line: line.startswith("step 220/"))
+        # Kill it once the tracker (it writes once a second) stored two intervals past the last
+        # checkpoint: the next checkpoint is 160 steps away, far more than the poll's latency.
+        deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            (got,) = _query(data, "SELECT max(step_max) FROM metrics")
-            if (got[0] or 0) >= 240:
+            ((stored,),) = _query(data, "SELECT max(step_max) FROM metrics")
+            ((ckpt,),) = _query(data, "SELECT max(step) FROM artifacts WHERE kind = 'checkpoint'")
+            if ckpt and stored >= ckpt + 40:
                 break
-            time.sleep(0.05)
+            time.sleep(0.02)
         first.kill()  # no checkpoint, no final status: a crash
         first.wait(10)
     finally:
@@ -127,20 +124,18 @@ def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
     ((stored,),) = _query(data, "SELECT max(step_max) FROM metrics")
     assert stored > ckpt  # the dead attempt left points after its last checkpoint
 
-    second = _trainer(data, "--run-id", "1", "--resume", **config)
+    end = ckpt + 100  # the resumed attempt's last step, where it evaluates once
+    second = _trainer(data, "--run-id", "1", "--resume", steps=end, eval_every=end, **config)
     out, _ = second.communicate(timeout=100)
     assert second.returncode == 0, out
     assert f"resumed from checkpoints/step_{ckpt}.pt at step {ckpt}; discarded" in out
-    assert "succeeded at step 400" in out
+    assert f"succeeded at step {end}" in out
     assert _duplicates(data, 1) == 0
-    steps = _query(
-        data, "SELECT step FROM latest_metrics WHERE run_id = 1 AND key = 'env/steps_per_s'"
+    ((step, count),) = _query(
+        data, "SELECT step, count FROM latest_metrics WHERE key = 'env/steps_per_s'"
     )
-    ((count,),) = _query(
-        data, "SELECT count FROM latest_metrics WHERE run_id = 1 AND key = 'env/steps_per_s'"
-    )
-    assert steps == [(400,)] and count == 400 // 20  # one point per log interval, none twice
-    ((eval_points,),) = _query(
+    assert (step, count) == (end, end // 20)  # one point per log interval, none twice
+    ((evals,),) = _query(
         data, "SELECT count FROM latest_metrics WHERE key = 'eval/sampled/reward_full'"
     )
-    assert eval_points == 1  # the final evaluation at step 400, once
+    assert evals == 1  # the periodic evaluation at the last step, not repeated as a final one
