@@ -1,0 +1,53 @@
+"""Schema-driven fuzz of every operation of /openapi.json against a real `anycost serve`, on SQLite
+and on PostgreSQL, with the API token unset and set (bench/fuzz.py's harness, bounded in time).
+
+What a user relies on: no request, however malformed, gets a 5xx; no request the schema calls
+invalid is accepted with a 2xx; with a token, no operation that declares the bearer scheme answers
+without it; and after the fuzz the run listings (GET /api/runs, /api/runs.csv) still answer 200.
+The generation is seeded (bench/fuzz.py SEED), and a failure prints each failing request as a
+curl line and the server's tracebacks. `uv run python bench/fuzz.py --minutes 10` runs it longer.
+
+These tests are meant to fail until issue 13's server fixes are merged: they are the proof.
+"""
+
+from __future__ import annotations
+
+import secrets
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+sys.path.insert(0, str(BENCH))
+
+import fuzz  # noqa: E402  (bench/fuzz.py: the harness the bench script runs too)
+
+# Seconds of fuzzing per case: about a minute per database in all, less with the token (the
+# token only adds the auth check; the input handling is the same code).
+OPEN_S, TOKEN_S = 45, 15
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("database", ["sqlite", "postgresql"])
+@pytest.mark.parametrize(
+    ("with_token", "seconds"), [(False, OPEN_S), (True, TOKEN_S)], ids=["open", "token"]
+)
+def test_fuzzing_every_operation_finds_no_server_error_and_no_accepted_invalid_data(
+    database: str, with_token: bool, seconds: int, tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    database_url = None
+    if database == "postgresql":
+        # A fresh database of its own (the server migrates it), dropped at the session's end.
+        database_url = request.getfixturevalue("pg_databases").create()
+    token = secrets.token_urlsafe(16) if with_token else None
+
+    with fuzz.fuzz_server(tmp_path, database_url, token) as server:
+        report = fuzz.fuzz(server.url, seconds, token=token, database=database)
+    fuzz.print_report(report, server.log)  # shown by pytest when the test fails
+
+    assert report.operations >= 40, "the schema lost its operations"
+    assert report.requests >= 100, f"the fuzz hardly ran: {report.counts()}"
+    assert not report.failures(), "\n".join(
+        [f"{len(report.failures())} failures (counts: {report.counts()}):", *report.failures()]
+    )
