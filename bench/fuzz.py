@@ -109,6 +109,7 @@ class FuzzReport:
     elapsed_s: float = 0.0
     stop_reason: str = ""
     errors: list[str] = field(default_factory=list)  # engine errors (not server answers)
+    dropped: int = 0  # failures filter_failure dropped (text query values the fuzzer retyped)
 
     def add(self, finding: Finding) -> None:
         """Keep one finding per (operation, check, status, what was invalid): the one with the
@@ -147,6 +148,7 @@ class FuzzReport:
             "requests": self.requests,
             "responses": dict(sorted(self.statuses.items())),
             "findings": len(self.findings),
+            "dropped_false_positives": self.dropped,
             "server_errors": len(self.server_errors),
             "listings": self.listings,
         }
@@ -156,9 +158,8 @@ def status_class(status: int | None) -> str:
     return "error" if status is None else f"{status // 100}xx"
 
 
-def _config(base_url: str, seconds: float, token: str | None, seed: int):
-    import schemathesis
-
+def config_data(base_url: str, seconds: float, token: str | None, seed: int) -> dict:
+    """The schemathesis configuration (as in a schemathesis.toml) of one fuzz run."""
     names = ["not_a_server_error", "negative_data_rejection"] + (["ignored_auth"] if token else [])
     checks = {"enabled": False, **{name: {"enabled": True} for name in names}}
     data = {
@@ -181,11 +182,50 @@ def _config(base_url: str, seconds: float, token: str | None, seed: int):
     }
     if token:
         data["headers"] = {"Authorization": f"Bearer {token}"}
-    return schemathesis.Config.from_dict(data)
+    return data
+
+
+# A query string carries text only: `?keys=true` or `?keys=5` is the one-element list ["true"] or
+# ["5"], valid for a `list[str]` parameter, however the fuzzer typed the value before sending it.
+# Schemathesis 4.32 knows this for scalar parameters but not for arrays (it reports `keys=true` as
+# accepted invalid data), so such failures are dropped here: only where every negated part of the
+# request is a query parameter that takes any text. Any other invalid part keeps the failure.
+_ANY_TEXT = ({"type": "string"}, {"type": "array", "items": {"type": "string"}})
+_DOCS = {"title", "description", "default", "examples"}
+
+
+def _takes_any_text(schema: dict) -> bool:
+    options = schema.get("anyOf", [schema])
+    return any({k: v for k, v in o.items() if k not in _DOCS} in _ANY_TEXT for o in options)
+
+
+def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
+    """Keep every failure but an `accepted invalid data` one that only retyped text query values."""
+    from schemathesis.core.failures import AcceptedNegativeData
+    from schemathesis.core.parameters import ParameterLocation
+
+    meta = case.meta
+    if not isinstance(failure, AcceptedNegativeData) or meta is None:
+        return True
+    data = meta.phase.data
+    negated = {(m.parameter_location, m.parameter) for m in data.mutations}
+    if data.parameter is not None:
+        negated.add((data.parameter_location, data.parameter))
+    negative = {loc for loc, c in meta.components.items() if c.mode.is_negative}
+    if not negated or negative - {ParameterLocation.QUERY}:
+        return True
+    for location, name in negated:
+        parameter = case.operation.get_parameter_set(ParameterLocation.QUERY).get(name or "")
+        if location != ParameterLocation.QUERY or parameter is None:
+            return True
+        if not _takes_any_text(parameter.definition.get("schema", {})):
+            return True
+    return False
 
 
 def _record(report: FuzzReport, recorder) -> None:
     """Count a finished scenario's requests and keep its failures."""
+    report.dropped += sum(recorder.filtered_failures.values())
     for interaction in recorder.interactions.values():
         report.requests += 1
         response = interaction.response
@@ -241,8 +281,9 @@ def fuzz(
     from schemathesis.engine import events, from_schema
 
     report = FuzzReport(database=database, token=bool(token), seed=seed, budget_s=seconds)
-    config = _config(base_url, seconds, token, seed)
+    config = schemathesis.Config.from_dict(config_data(base_url, seconds, token, seed))
     schema = schemathesis.openapi.from_url(f"{base_url}/openapi.json", config=config)
+    schema.hook(filter_failure)
     report.operations = sum(1 for _ in schema.get_all_operations())
     started = time.monotonic()
     for event in from_schema(schema).execute():
@@ -349,7 +390,11 @@ def main(argv: list[str] | None = None) -> int:
             database_url = stack.enter_context(postgres_database(os.environ[PG_ENV]))
         server = stack.enter_context(fuzz_server(work, database_url, token))
         report = fuzz(
-            server.url, args.minutes * 60, token=token, seed=args.seed, database=args.database
+            server.url,
+            args.minutes * 60,
+            token=token,
+            seed=args.seed,
+            database=args.database,
         )
         print_report(report, server.log)
     print(json.dumps(report.counts()))
