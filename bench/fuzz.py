@@ -262,10 +262,10 @@ def _title(failure) -> str:
 
 
 def _curl_line(code_sample: str) -> str:
-    """The curl command of a schemathesis code sample, without its warnings."""
-    lines = [ln for ln in code_sample.strip().splitlines() if ln.strip()]
-    curl = next((ln.strip() for ln in lines if ln.strip().startswith("curl")), code_sample.strip())
-    return re.sub(r"\s+", " ", curl)
+    """The curl commands of a schemathesis code sample on one line, without its warnings (a
+    stateful sample lists the steps that led to the failing request, which comes last)."""
+    curls = [re.sub(r"\s+", " ", m.group(0)) for m in re.finditer(r"curl .*", code_sample)]
+    return " && ".join(curls) if curls else re.sub(r"\s+", " ", code_sample.strip())
 
 
 def fuzz(
