@@ -185,13 +185,16 @@ def config_data(base_url: str, seconds: float, token: str | None, seed: int) -> 
     return data
 
 
-# A query string carries text only: `?keys=true` or `?keys=5` is the one-element list ["true"] or
-# ["5"], valid for a `list[str]` parameter, however the fuzzer typed the value before sending it.
-# Schemathesis 4.32 knows this for scalar parameters but not for arrays (it reports `keys=true` as
-# accepted invalid data), so such failures are dropped here: only where every negated part of the
-# request is a query parameter that takes any text. Any other invalid part keeps the failure.
+# A query string and a multipart form carry text only: `?keys=true` or `?keys=5` is the
+# one-element list ["true"] or ["5"], valid for a `list[str]` parameter, and a form field
+# `metadata` sent as a list is repeated text fields, however the fuzzer typed the value before
+# sending it. Schemathesis 4.32 knows this for scalar query parameters but not for arrays or form
+# fields (it reports them as accepted invalid data), so such failures are dropped here: only where
+# every negated part of the request is a query parameter or form field that takes any text. Any
+# other invalid part (a constraint such as minLength, a JSON body, a header) keeps the failure.
 _ANY_TEXT = ({"type": "string"}, {"type": "array", "items": {"type": "string"}})
 _DOCS = {"title", "description", "default", "examples"}
+FORM = "multipart/form-data"
 
 
 def _takes_any_text(schema: dict) -> bool:
@@ -199,10 +202,24 @@ def _takes_any_text(schema: dict) -> bool:
     return any({k: v for k, v in o.items() if k not in _DOCS} in _ANY_TEXT for o in options)
 
 
-def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
-    """Keep every failure but an `accepted invalid data` one that only retyped text query values."""
-    from schemathesis.core.failures import AcceptedNegativeData
+def _text_schema(case, location, name: str | None) -> dict | None:  # noqa: ANN001
+    """The schema of the query parameter or form field `name`, or None if it is neither."""
     from schemathesis.core.parameters import ParameterLocation
+
+    if name is None:
+        return None
+    if location == ParameterLocation.QUERY:
+        parameter = case.operation.get_parameter_set(location).get(name)
+        return parameter.definition.get("schema", {}) if parameter is not None else None
+    if location == ParameterLocation.BODY and case.media_type == FORM:
+        form = next((b for b in case.operation.body if b.media_type == FORM), None)
+        return form.validation_schema.get("properties", {}).get(name) if form else None
+    return None
+
+
+def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
+    """Keep every failure but an `accepted invalid data` one that only retyped text values."""
+    from schemathesis.core.failures import AcceptedNegativeData
 
     meta = case.meta
     if not isinstance(failure, AcceptedNegativeData) or meta is None:
@@ -212,13 +229,11 @@ def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - 
     if data.parameter is not None:
         negated.add((data.parameter_location, data.parameter))
     negative = {loc for loc, c in meta.components.items() if c.mode.is_negative}
-    if not negated or negative - {ParameterLocation.QUERY}:
-        return True
+    if not negated or negative - {loc for loc, _ in negated}:
+        return True  # something else in the request is invalid too, or we cannot tell what
     for location, name in negated:
-        parameter = case.operation.get_parameter_set(ParameterLocation.QUERY).get(name or "")
-        if location != ParameterLocation.QUERY or parameter is None:
-            return True
-        if not _takes_any_text(parameter.definition.get("schema", {})):
+        schema = _text_schema(case, location, name)
+        if schema is None or not _takes_any_text(schema):
             return True
     return False
 
