@@ -56,7 +56,8 @@ PG_ENV = "ANYCOST_TEST_POSTGRES_URL"
 # (the rest get 429), so thousands of requests never start thousands of processes.
 SERVER_ENV = {"ANYCOST_EXECUTOR": "off", "ANYCOST_MAX_VIEWERS": "1"}
 LISTINGS = ("/api/runs", "/api/runs.csv")
-REQUEST_TIMEOUT_S = 30  # a viewer start may take this long; longer is a hang worth reporting
+REQUEST_TIMEOUT_S = 30  # longer than any answer should take: a hang worth reporting
+VIEWER_TIMEOUT_S = 120  # POST /api/viewers waits for the viewer's torch import (up to 90 s)
 # SSE endpoints never end: read the first event (each sends `ready` at once), then hang up; a
 # stream that sends nothing is cut after STREAM_TIMEOUT_S (not a failure: it only waits for data).
 STREAM_EVENTS = 1
@@ -134,6 +135,8 @@ class FuzzReport:
         """Everything that makes the run fail, one readable entry each (empty: it passed)."""
         out = [f.describe() for f in self.findings.values()]
         out += [f"GET {p} after the fuzz -> {s}" for p, s in self.listings.items() if s != 200]
+        if self.stop_reason == "server_unavailable":
+            out.append("the server stopped answering during the fuzz")
         return out + [f"engine error: {e}" for e in self.errors]
 
     def counts(self) -> dict:
@@ -169,7 +172,10 @@ def config_data(base_url: str, seconds: float, token: str | None, seed: int) -> 
         "request-timeout": REQUEST_TIMEOUT_S,
         "max-stream-events": STREAM_EVENTS,
         "continue-on-failure": True,  # every failure of an operation, not only its first
-        "operations": [{"include-path-regex": "/stream$", "request-timeout": STREAM_TIMEOUT_S}],
+        "operations": [
+            {"include-path-regex": "/stream$", "request-timeout": STREAM_TIMEOUT_S},
+            {"include-path-regex": "^/api/viewers$", "request-timeout": VIEWER_TIMEOUT_S},
+        ],
         "workers": 1,  # the machine's cores are the server's; one client is load enough
         # Positive and negative data; no example database and no cache, so a run depends on its
         # seed alone (an earlier run's failures are not replayed first) and writes no files.
@@ -180,8 +186,12 @@ def config_data(base_url: str, seconds: float, token: str | None, seed: int) -> 
         "output": {"sanitization": {"enabled": False}},
         "checks": checks,
     }
+    # X-Anycost-Client: what the project's own clients send so that a multipart upload or a
+    # bodyless POST is not taken for a cross-site "simple" request (issue 13's CSRF check, which
+    # answers 403 without it); any value does, and a server without that check ignores it.
+    data["headers"] = {"X-Anycost-Client": "fuzz"}
     if token:
-        data["headers"] = {"Authorization": f"Bearer {token}"}
+        data["headers"]["Authorization"] = f"Bearer {token}"
     return data
 
 
@@ -320,10 +330,17 @@ def _engine_error(event) -> str:
 
 
 def check_listings(base_url: str, token: str | None) -> dict[str, int]:
-    """The status of each run listing, as a user with the token (when there is one) gets it."""
+    """The status of each run listing, as a user with the token (when there is one) gets it;
+    0 where the server does not answer at all (it died under the fuzz)."""
     headers = {"Authorization": f"Bearer {token}"} if token else {}
+    statuses = {}
     with httpx.Client(base_url=base_url, headers=headers, timeout=60) as client:
-        return {path: client.get(path).status_code for path in LISTINGS}
+        for path in LISTINGS:
+            try:
+                statuses[path] = client.get(path).status_code
+            except httpx.TransportError:
+                statuses[path] = 0
+    return statuses
 
 
 @contextlib.contextmanager
