@@ -3,20 +3,23 @@ or PostgreSQL, with the API token set or unset, until a time budget is spent.
 
 Schemathesis (its engine, as `schemathesis run` drives it) generates the requests from the schema:
 its examples, its coverage phase (boundary values: 2^63, long strings, NUL, missing fields), random
-valid and invalid data, and stateful sequences that reuse the ids the server hands out. Two checks
-decide what is a failure:
+valid and invalid data, and stateful sequences that reuse the ids the server hands out. These
+checks decide what is a failure:
   - not_a_server_error: no 5xx, whatever the input;
   - negative_data_rejection: a request the schema says is invalid must not get a 2xx (the server
     must not accept data its own contract forbids);
   - with a token, also ignored_auth: the same request without (or with a wrong) token is refused
     wherever the schema declares the bearer scheme.
 After the fuzz, GET /api/runs and /api/runs.csv must still answer 200 (a stored value that breaks
-the listings breaks them for every user).
+the listings breaks them for every user). One kind of schemathesis report is dropped as a false
+positive (counted in `dropped_false_positives`): "invalid" values of query parameters and form
+fields that take any text, which reach the server as valid text (see filter_failure).
 
 The server under fuzz only queues jobs (ANYCOST_EXECUTOR=off: no trainer runs) and runs at most one
 viewer (ANYCOST_MAX_VIEWERS=1: further POST /api/viewers get 429). It binds 127.0.0.1 and all
-traffic goes there. The generation is seeded (--seed), so a run reproduces; every failure is
-printed with a curl line that reproduces it.
+traffic goes there. The generation is seeded (--seed): the same seed sends the same requests in
+the same order (how far a time-bounded run gets depends on the machine), and every failure is
+printed with the curl line(s) that reproduce it.
 
     uv run python bench/fuzz.py --minutes 10 --database sqlite
     ANYCOST_TEST_POSTGRES_URL=postgresql://postgres@127.0.0.1:5432/test \\
