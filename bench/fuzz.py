@@ -17,9 +17,9 @@ fields that take any text, which reach the server as valid text (see filter_fail
 
 The server under fuzz only queues jobs (ANYCOST_EXECUTOR=off: no trainer runs) and runs at most one
 viewer (ANYCOST_MAX_VIEWERS=1: further POST /api/viewers get 429). It binds 127.0.0.1 and all
-traffic goes there. The generation is seeded (--seed): the same seed sends the same requests in
-the same order (how far a time-bounded run gets depends on the machine), and every failure is
-printed with the curl line(s) that reproduce it.
+traffic goes there. The generation is seeded (--seed): the same seed against the same server code
+draws the same requests (schemathesis also steers by the answers, and how far a time-bounded run
+gets depends on the machine), and every failure is printed with the curl line(s) that reproduce it.
 
     uv run python bench/fuzz.py --minutes 10 --database sqlite
     ANYCOST_TEST_POSTGRES_URL=postgresql://postgres@127.0.0.1:5432/test \\
