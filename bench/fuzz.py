@@ -202,9 +202,10 @@ def config_data(base_url: str, seconds: float, token: str | None, seed: int) -> 
 # one-element list ["true"] or ["5"], valid for a `list[str]` parameter, and a form field
 # `metadata` sent as a list is repeated text fields, however the fuzzer typed the value before
 # sending it. Schemathesis 4.32 knows this for scalar query parameters but not for arrays or form
-# fields (it reports them as accepted invalid data), so such failures are dropped here: only where
-# every negated part of the request is a query parameter or form field that takes any text. Any
-# other invalid part (a constraint such as minLength, a JSON body, a header) keeps the failure.
+# fields (it reports them as accepted invalid data), nor that an empty list in a form sends no
+# field at all, so such failures are dropped here: only where every negated part of the request
+# is one of these. Any other invalid part (a constraint such as minLength, a JSON body, a header)
+# keeps the failure.
 _ANY_TEXT = ({"type": "string"}, {"type": "array", "items": {"type": "string"}})
 _DOCS = {"title", "description", "default", "examples"}
 FORM = "multipart/form-data"
@@ -230,25 +231,39 @@ def _text_schema(case, location, name: str | None) -> dict | None:  # noqa: ANN0
     return None
 
 
+def _reaches_server_as_valid(case, location, name: str | None, new_value: object) -> bool:  # noqa: ANN001
+    """Whether a value the fuzzer made invalid is valid as sent: text for a parameter or form
+    field that takes any text, or an empty list for an optional form field (a form sends nothing
+    for it)."""
+    from schemathesis.core.parameters import ParameterLocation
+
+    schema = _text_schema(case, location, name)
+    if schema is None:
+        return False
+    if _takes_any_text(schema):
+        return True
+    if location == ParameterLocation.BODY and new_value == []:
+        form = next(b for b in case.operation.body if b.media_type == FORM)
+        return name not in form.validation_schema.get("required", [])
+    return False
+
+
 def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
-    """Keep every failure but an `accepted invalid data` one that only retyped text values."""
+    """Keep every failure but an `accepted invalid data` one whose invalid values all reach the
+    server as valid text (see _reaches_server_as_valid)."""
     from schemathesis.core.failures import AcceptedNegativeData
 
     meta = case.meta
     if not isinstance(failure, AcceptedNegativeData) or meta is None:
         return True
     data = meta.phase.data
-    negated = {(m.parameter_location, m.parameter) for m in data.mutations}
-    if data.parameter is not None:
-        negated.add((data.parameter_location, data.parameter))
+    negated = [(m.parameter_location, m.parameter, m.new_value) for m in data.mutations]
+    if data.parameter is not None and not data.mutations:
+        negated.append((data.parameter_location, data.parameter, None))
     negative = {loc for loc, c in meta.components.items() if c.mode.is_negative}
-    if not negated or negative - {loc for loc, _ in negated}:
+    if not negated or negative - {loc for loc, _, _ in negated}:
         return True  # something else in the request is invalid too, or we cannot tell what
-    for location, name in negated:
-        schema = _text_schema(case, location, name)
-        if schema is None or not _takes_any_text(schema):
-            return True
-    return False
+    return not all(_reaches_server_as_valid(case, *n) for n in negated)
 
 
 def _record(report: FuzzReport, recorder) -> None:
