@@ -51,3 +51,25 @@ def test_fuzzing_every_operation_finds_no_server_error_and_no_accepted_invalid_d
     assert not report.failures(), "\n".join(
         [f"{len(report.failures())} failures (counts: {report.counts()}):", *report.failures()]
     )
+
+
+def test_only_values_that_take_any_text_count_as_false_positives() -> None:
+    """The harness drops 'accepted invalid data' only for fields any text satisfies: a field with
+    a constraint, a number or an enum keeps its failures (else the fuzz would go blind there)."""
+    text_list = {"anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "null"}]}
+    assert fuzz._takes_any_text(text_list)
+    assert fuzz._takes_any_text({"anyOf": [{"type": "string"}, {"type": "null"}], "title": "Q"})
+    assert not fuzz._takes_any_text({"type": "string", "minLength": 1, "default": "file"})
+    assert not fuzz._takes_any_text(
+        {"anyOf": [{"type": "integer", "minimum": 0}, {"type": "null"}]}
+    )
+    assert not fuzz._takes_any_text({"enum": ["step", "wall_time"], "type": "string"})
+
+
+def test_a_failure_is_reported_as_runnable_curl_lines() -> None:
+    sample = "Reproduce with:\n\n    curl -X POST http://127.0.0.1:1/api/runs\n\n⚠️  a warning"
+    assert fuzz._curl_line(sample) == "curl -X POST http://127.0.0.1:1/api/runs"
+    steps = "1. curl -X POST http://127.0.0.1:1/a\n2. curl -X GET  http://127.0.0.1:1/b"
+    assert fuzz._curl_line(steps) == (
+        "curl -X POST http://127.0.0.1:1/a && curl -X GET http://127.0.0.1:1/b"
+    )
