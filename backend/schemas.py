@@ -10,6 +10,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.bounds import Config, Int, Json, Tags, Text
+from storage import models
+
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 # A metric value on the wire: a number, or "nan"/"inf"/"-inf" (JSON has no non-finite numbers).
 MetricValue = float | str | None
@@ -27,8 +30,8 @@ class Health(BaseModel):
 class ExperimentCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=200)
-    description: str | None = None
+    name: Text(models.Experiment.name, min_length=1)
+    description: Text() | None = None
 
 
 class ExperimentPublic(BaseModel):
@@ -49,24 +52,24 @@ class ExperimentsPublic(BaseModel):
 class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    experiment: str = Field("default", min_length=1, max_length=200)
+    experiment: Text(models.Experiment.name, min_length=1) = "default"
     """experiment name; created when it does not exist"""
-    name: str | None = None
-    config: dict[str, Any] = Field(default_factory=dict)
-    tags: list[str] = Field(default_factory=list)
-    notes: str | None = None
-    seed: int | None = None
-    task: str | None = None
-    method: str | None = None
+    name: Text(models.Run.name) | None = None
+    config: Config = Field(default_factory=dict)
+    tags: Tags = Field(default_factory=list)
+    notes: Text() | None = None
+    seed: Int(models.Run.seed) | None = None
+    task: Text(models.Run.task) | None = None
+    method: Text(models.Run.method) | None = None
     status: RunStatus = "queued"
 
 
 class RunUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str | None = None
-    tags: list[str] | None = None
-    notes: str | None = None
+    name: Text(models.Run.name) | None = None
+    tags: Tags | None = None
+    notes: Text() | None = None
     status: RunStatus | None = None
 
 
@@ -113,7 +116,7 @@ class RunsPublic(BaseModel):
 class ParamsIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    params: dict[str, Any]
+    params: Config
     """nested dicts are flattened with '.'"""
 
 
@@ -157,9 +160,9 @@ class MetricKeysPublic(BaseModel):
 class EventCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    kind: str = Field(min_length=1, max_length=100)
-    step: int | None = Field(None, ge=0)
-    payload: dict[str, Any] = Field(default_factory=dict)
+    kind: Text(models.Event.kind, min_length=1)
+    step: Int(models.Event.step, ge=0) | None = None
+    payload: Json() = Field(default_factory=dict)
 
 
 class EventPublic(BaseModel):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from datetime import datetime
 from typing import Any
 
@@ -16,7 +16,12 @@ def _iso(t: datetime | None) -> str | None:
 @dataclass(frozen=True)
 class Entity:
     def to_dict(self) -> dict[str, Any]:
-        return {k: _iso(v) if isinstance(v, datetime) else v for k, v in asdict(self).items()}
+        # Shallow, not dataclasses.asdict: asdict deep-copies every nested config and payload
+        # recursively (a deeply nested one raised RecursionError for every reader of the list).
+        return {
+            f.name: _iso(v) if isinstance(v := getattr(self, f.name), datetime) else v
+            for f in fields(self)
+        }
 
 
 @dataclass(frozen=True)

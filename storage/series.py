@@ -14,11 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from storage import models
 from storage.errors import BatchTooLarge, InvalidBatch
+from storage.limits import max_length, text_problem
 
 # One request or write_batch call carries at most this many points (HTTP 413 past it).
 MAX_BATCH_POINTS = 100_000
-MAX_KEY_LENGTH = 250
+MAX_KEY_LENGTH = max_length(models.MetricChunk.key)
 MAX_STEP = 2**63 - 1  # steps are int64
 
 _TEXT_VALUES = {
@@ -61,6 +63,16 @@ def _value(v: Any, field: str) -> float:
     )
 
 
+def _wall_time(v: Any, field: str, now: float) -> float:
+    """A point's wall time: seconds since the epoch, finite (None: now)."""
+    if v is None:
+        return now
+    t = _value(v, field)
+    if not math.isfinite(t):
+        raise InvalidBatch(f"{field} must be a finite number of seconds, got {v!r}", field)
+    return t
+
+
 def _step(v: Any, field: str) -> int:
     if (
         isinstance(v, bool)
@@ -80,6 +92,8 @@ def _check_key(key: Any, field: str) -> str:
         raise InvalidBatch(f"{field}: a metric key must be a non-empty string", field)
     if len(key) > MAX_KEY_LENGTH:
         raise InvalidBatch(f"{field}: metric key longer than {MAX_KEY_LENGTH} characters", field)
+    if text_problem(key, MAX_KEY_LENGTH):
+        raise InvalidBatch(f"{field}: metric key {text_problem(key, MAX_KEY_LENGTH)}", field)
     return key
 
 
@@ -99,9 +113,7 @@ def _columns(key: str, cols: Any, now: float) -> Series:
         return fast
     s = [_step(v, f"{key}.step[{i}]") for i, v in enumerate(steps)]
     x = [_value(v, f"{key}.value[{i}]") for i, v in enumerate(values)]
-    w = [
-        now if v is None else _value(v, f"{key}.wall_time[{i}]") for i, v in enumerate(walls or [])
-    ]
+    w = [_wall_time(v, f"{key}.wall_time[{i}]", now) for i, v in enumerate(walls or [])]
     return Series(
         np.asarray(s, dtype=np.int64),
         np.asarray(x, dtype=np.float64),
@@ -131,6 +143,8 @@ def _fast_columns(steps: list, values: list, walls: list | None, now: float) -> 
     if len(s) and s.min() < 0:
         return None
     w = np.asarray(walls, dtype=np.float64) if walls is not None else np.full(len(s), now)
+    if not np.isfinite(w).all():
+        return None  # the slow path names the non-finite wall time
     return Series(s, x, w)
 
 
@@ -153,8 +167,7 @@ def parse_points(points: Any, now: float | None = None) -> dict[str, Series]:
             cols = rows.setdefault(key, ([], [], []))
             cols[0].append(_step(row.get("step"), f"[{i}].step"))
             cols[1].append(_value(row.get("value"), f"[{i}].value"))
-            w = row.get("wall_time")
-            cols[2].append(now if w is None else _value(w, f"[{i}].wall_time"))
+            cols[2].append(_wall_time(row.get("wall_time"), f"[{i}].wall_time", now))
         for key, (s, x, w) in rows.items():
             out[key] = Series(np.asarray(s, np.int64), np.asarray(x, np.float64), np.asarray(w))
     else:

@@ -242,6 +242,29 @@ class Store:
             return entities.Run.of(row)
 
     def delete_run(self, run_id: int) -> None:
+        """Delete the run's rows and its directory, or neither (FilesError, StorageFull, Conflict).
+
+        A run whose job is still running is refused: its trainer would write the files again.
+        """
+        with self._read() as s:
+            _run_row(s, run_id)
+            job = s.scalar(
+                select(models.Job.id).where(
+                    models.Job.run_id == run_id, models.Job.state.in_(("running", "cancelling"))
+                )
+            )
+        if job is not None:
+            raise Conflict(f"run {run_id} has job {job} running; cancel it first")
+        trash = self.files.detach_run(run_id)
+        try:
+            self._delete_rows(run_id)
+        except BaseException:
+            self.files.reattach_run(run_id, trash)
+            raise
+        self.series_cache.drop_run(run_id)
+        self.files.remove(trash)
+
+    def _delete_rows(self, run_id: int) -> None:
         with self._write.begin() as s:
             _run_row(s, run_id)
             # explicit deletes: PostgreSQL cascades by FK, and SQLite too with foreign_keys=ON,
@@ -256,8 +279,6 @@ class Store:
             ):
                 s.execute(delete(model).where(model.run_id == run_id))
             s.execute(delete(models.Run).where(models.Run.id == run_id))
-        self.series_cache.drop_run(run_id)
-        self.files.delete_run(run_id)
 
     def log_params(self, run_id: int, params: Mapping[str, Any]) -> None:
         flat = flatten(params)

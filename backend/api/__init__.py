@@ -17,9 +17,12 @@ from backend.api.routes import (
     tasks,
     viewers,
 )
+from backend.bounds import no_nul_in_query
 from backend.deps import require_write_token
 
-api_router = APIRouter(prefix="/api", dependencies=[Depends(require_write_token)])
+api_router = APIRouter(
+    prefix="/api", dependencies=[Depends(require_write_token), Depends(no_nul_in_query)]
+)
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (
     health,

@@ -8,6 +8,7 @@ from typing import Annotated, Any
 from fastapi import Depends, Query, Request
 from fastapi.exceptions import RequestValidationError
 
+from backend.bounds import IdQuery, Offset, parse_ids
 from backend.errors import field_error
 from storage import RUN_STATUSES
 from storage.store import ORDERABLE
@@ -58,7 +59,7 @@ def run_filters(
     tag: Annotated[str | None, Query(description="runs carrying this tag")] = None,
     task: str | None = None,
     method: str | None = None,
-    experiment_id: int | None = None,
+    experiment_id: IdQuery = None,
     q: Annotated[
         str | None, Query(description="text search in name, task, method, notes and params")
     ] = None,
@@ -66,7 +67,7 @@ def run_filters(
         str | None, Query(description="only these runs: ids separated by commas")
     ] = None,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
     order_by: Annotated[
         str,
         Query(description="column, '-' in front for descending: " + ", ".join(sorted(ORDERABLE))),
@@ -81,10 +82,7 @@ def run_filters(
         raise _invalid(
             "order_by", f"cannot order by {order_by!r}; one of {', '.join(sorted(ORDERABLE))}"
         )
-    try:
-        ids = [int(i) for i in run_ids.split(",") if i.strip()] if run_ids else None
-    except ValueError:
-        raise _invalid("run_ids", "must be run ids separated by commas, e.g. 1,2,3") from None
+    ids = parse_ids([i for i in run_ids.split(",") if i.strip()], "run_ids") if run_ids else None
     params = {
         k[len(PARAM_PREFIX) :]: v
         for k, v in request.query_params.items()

@@ -6,18 +6,21 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.bounds import Int, Json, Tags, Text
+from storage import models
+
 JobState = Literal["queued", "running", "cancelling", "succeeded", "failed", "cancelled"]
 
 
 class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    config: dict[str, Any] = Field(default_factory=dict)
+    config: Json() = Field(default_factory=dict)
     """a TrainConfig (GET /api/jobs/schema); omitted fields take the task preset's values"""
-    experiment: str = Field("default", min_length=1, max_length=200)
-    name: str | None = Field(None, max_length=200)
-    tags: list[str] = Field(default_factory=list)
-    priority: int = 0
+    experiment: Text(models.Experiment.name, min_length=1) = "default"
+    name: Text(models.Run.name) | None = None
+    tags: Tags = Field(default_factory=list)
+    priority: Int(models.Job.priority) = 0
     """higher runs first; equal priorities run in submission order"""
 
 
@@ -70,18 +73,18 @@ class LogsPublic(BaseModel):
 class SweepCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    preset: str | None = None
+    preset: Text(models.Sweep.preset) | None = None
     """a named preset (GET /api/sweeps/presets): table-1, table-2 or table-3"""
-    base: dict[str, Any] = Field(default_factory=dict)
+    base: Json() = Field(default_factory=dict)
     """config values shared by every job (laid over the preset's)"""
-    grid: dict[str, list[Any]] = Field(default_factory=dict)
+    grid: Json(dict[str, list[Any]]) = Field(default_factory=dict)
     """field → values; the sweep is every combination that applies"""
     seeds: int = Field(4, ge=1, le=100)
     """with a preset: seeds 0 … seeds−1 (the paper averages over 4)"""
-    name: str | None = Field(None, max_length=200)
-    experiment: str | None = Field(None, min_length=1, max_length=200)
+    name: Text(models.Sweep.name) | None = None
+    experiment: Text(models.Experiment.name, min_length=1) | None = None
     """experiment of the sweep's runs (default: the sweep's name or preset, made unique)"""
-    priority: int = 0
+    priority: Int(models.Job.priority) = 0
 
 
 class SweepJob(BaseModel):

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from fastapi import APIRouter, status
 
-from fastapi import APIRouter, Query, status
-
+from backend.bounds import IdPath, IdQuery
 from backend.deps import StoreDep
 from backend.schemas import EventCreate, EventPublic, EventsPublic
 
@@ -13,7 +12,7 @@ router = APIRouter(prefix="/runs/{run_id}/events", tags=["events"])
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
-def log_event(run_id: int, body: EventCreate, store: StoreDep) -> EventPublic:
+def log_event(run_id: IdPath, body: EventCreate, store: StoreDep) -> EventPublic:
     """Record a structured event."""
     event = store.log_event(run_id, body.kind, body.payload, body.step)
     return EventPublic(**event.to_dict())
@@ -21,10 +20,10 @@ def log_event(run_id: int, body: EventCreate, store: StoreDep) -> EventPublic:
 
 @router.get("")
 def list_events(
-    run_id: int,
+    run_id: IdPath,
     store: StoreDep,
     kind: str | None = None,
-    after_id: Annotated[int | None, Query(ge=0)] = None,
+    after_id: IdQuery = None,
 ) -> EventsPublic:
     """A run's events in order, optionally of one kind or after an event id."""
     events = store.list_events(run_id, kind=kind, after_id=after_id)

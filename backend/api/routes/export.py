@@ -7,6 +7,7 @@ from fastapi import APIRouter, Response
 from backend.api.filters import RunFiltersDep
 from backend.api.responses import csv_response
 from backend.api.routes.metrics import KeysQuery, split_list
+from backend.bounds import IdPath
 from backend.deps import StoreDep
 
 router = APIRouter(tags=["export"])
@@ -45,7 +46,7 @@ def export_runs(filters: RunFiltersDep, store: StoreDep) -> Response:
 
 
 @router.get("/runs/{run_id}/metrics.csv", response_class=Response)
-def export_series(run_id: int, store: StoreDep, keys: KeysQuery = None) -> Response:
+def export_series(run_id: IdPath, store: StoreDep, keys: KeysQuery = None) -> Response:
     """Every stored point of a run's series (not downsampled) as CSV: key, step, value, wall_time."""
     store.get_run(run_id)
     series = store.read_full(run_id, split_list(keys))

@@ -13,6 +13,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
+from backend.bounds import IdPath, IdQuery, Offset
 from backend.deps import StoreDep
 from backend.errors import field_error
 from backend.jobs.command import tail_lines
@@ -62,11 +63,11 @@ def submit_job(body: JobCreate, jobs: JobsDep) -> JobPublic:
 def list_jobs(
     jobs: JobsDep,
     state: Annotated[str | None, Query(description="comma-separated states")] = None,
-    experiment_id: int | None = None,
-    sweep_id: int | None = None,
-    run_id: int | None = None,
+    experiment_id: IdQuery = None,
+    sweep_id: IdQuery = None,
+    run_id: IdQuery = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
 ) -> JobsPublic:
     """Jobs, newest first, filtered by state, experiment, sweep or run."""
     states = [s for s in (state or "").split(",") if s] or None
@@ -79,13 +80,13 @@ def list_jobs(
 
 
 @router.get("/{job_id}")
-def get_job(job_id: int, jobs: JobsDep) -> JobPublic:
+def get_job(job_id: IdPath, jobs: JobsDep) -> JobPublic:
     """One job with its progress (steps done/total, steps/s, ETA), exit code and error."""
     return _public(jobs, jobs.queue.get(job_id))
 
 
 @router.post("/{job_id}/cancel")
-def cancel_job(job_id: int, jobs: JobsDep) -> JobPublic:
+def cancel_job(job_id: IdPath, jobs: JobsDep) -> JobPublic:
     """Cancel: a queued job ends at once; a running one gets SIGTERM and checkpoints (409 if ended)."""
     job = jobs.queue.request_cancel(job_id)
     jobs.wake()
@@ -93,7 +94,7 @@ def cancel_job(job_id: int, jobs: JobsDep) -> JobPublic:
 
 
 @router.post("/{job_id}/retry")
-def retry_job(job_id: int, jobs: JobsDep) -> JobPublic:
+def retry_job(job_id: IdPath, jobs: JobsDep) -> JobPublic:
     """Queue a failed or cancelled job again; it resumes its run from the last checkpoint."""
     job = jobs.queue.retry(job_id)
     jobs.wake()
@@ -108,7 +109,7 @@ def _log_file(store: Store, job: JobView) -> Path | None:
 
 @router.get("/{job_id}/logs")
 def job_logs(
-    job_id: int,
+    job_id: IdPath,
     jobs: JobsDep,
     store: StoreDep,
     tail: Annotated[int, Query(ge=1, le=MAX_TAIL)] = 200,

@@ -16,6 +16,7 @@ from fastapi.exceptions import RequestValidationError
 from starlette.concurrency import run_in_threadpool
 
 from backend.api.responses import OrjsonResponse
+from backend.bounds import IdPath, parse_ids
 from backend.deps import SettingsDep, StoreDep
 from backend.errors import BodyTooLarge, field_error
 from backend.schemas import (
@@ -26,6 +27,7 @@ from backend.schemas import (
     RunSeriesPublic,
 )
 from storage import MAX_BATCH_POINTS, NotFound, Store
+from storage.series import MAX_STEP
 
 router = APIRouter(tags=["metrics"])
 
@@ -33,7 +35,9 @@ KeysQuery = Annotated[
     list[str] | None, Query(description="metric keys, comma-separated or repeated; all if omitted")
 ]
 XQuery = Annotated[Literal["step", "wall_time"], Query(description="the x axis to downsample on")]
-AfterStepQuery = Annotated[int | None, Query(ge=-1, description="only points with step > this")]
+AfterStepQuery = Annotated[
+    int | None, Query(ge=-1, le=MAX_STEP, description="only points with step > this")
+]
 MaxPointsQuery = Annotated[
     int, Query(ge=4, le=1_000_000, description="downsample each series to at most this many points")
 ]
@@ -68,7 +72,7 @@ def parse_json(body: bytes) -> Any:
     except orjson.JSONDecodeError as e:
         try:
             return json.loads(body)
-        except ValueError:
+        except (ValueError, RecursionError):  # RecursionError: nested past the parser's depth
             raise RequestValidationError(
                 field_error(["body"], f"body is not valid JSON: {e}", "json_invalid")
             ) from None
@@ -93,7 +97,7 @@ def _parse_and_write(store: Store, run_id: int, body: bytes, batch_id: str | Non
     },
 )
 async def write_metrics(
-    run_id: int,
+    run_id: IdPath,
     request: Request,
     store: StoreDep,
     settings: SettingsDep,
@@ -111,7 +115,7 @@ async def write_metrics(
 
 @router.get("/runs/{run_id}/metrics", response_model=RunSeriesPublic)
 def read_run_metrics(
-    run_id: int,
+    run_id: IdPath,
     store: StoreDep,
     keys: KeysQuery = None,
     x: XQuery = "step",
@@ -146,27 +150,21 @@ def read_metrics(
 
 def parse_run_ids(values: list[str]) -> list[int]:
     """Comma-separated run ids → ints, or a 422 naming the bad one."""
-    ids: list[int] = []
-    for item in split_list(values) or []:
-        if not item.isdigit():
-            raise RequestValidationError(
-                field_error(["query", "run_ids"], f"{item!r} is not a run id", "int_parsing")
-            )
-        ids.append(int(item))
+    ids = parse_ids(split_list(values) or [], "run_ids")
     if not ids:
         raise RequestValidationError(field_error(["query", "run_ids"], "give at least one run id"))
     return list(dict.fromkeys(ids))
 
 
 @router.get("/runs/{run_id}/metrics/summary")
-def metric_summary(run_id: int, store: StoreDep) -> dict[str, MetricSummary]:
+def metric_summary(run_id: IdPath, store: StoreDep) -> dict[str, MetricSummary]:
     """Latest, min, max and count of every key of a run."""
     store.get_run(run_id)
     return store.metric_summary(run_id)
 
 
 @router.get("/runs/{run_id}/metric-keys")
-def metric_keys(run_id: int, store: StoreDep) -> MetricKeysPublic:
+def metric_keys(run_id: IdPath, store: StoreDep) -> MetricKeysPublic:
     """The metric keys a run has logged, sorted."""
     store.get_run(run_id)
     return MetricKeysPublic(data=store.metric_keys(run_id))

@@ -20,6 +20,7 @@ from fastapi.responses import FileResponse, RedirectResponse, Response
 from pydantic import BaseModel
 from starlette.background import BackgroundTask
 
+from backend.bounds import IdPath
 from backend.deps import SettingsDep, StoreDep
 from backend.errors import field_error
 from backend.rerun_viewer import ViewerUnavailable, viewer_for
@@ -119,7 +120,7 @@ def _rrd_path(run_id: int, path: str) -> str:
 
 
 @router.get("/runs/{run_id}/recordings")
-def run_recordings(run_id: int, request: Request, store: StoreDep) -> RunRecordings:
+def run_recordings(run_id: IdPath, request: Request, store: StoreDep) -> RunRecordings:
     """A run's Rerun recordings (rollouts by evaluation step, then the training recording),
     λ heatmap images, and the live stream's URL while the run is running."""
     run = store.get_run(run_id)
@@ -160,7 +161,7 @@ def run_recordings(run_id: int, request: Request, store: StoreDep) -> RunRecordi
 
 
 @router.get("/runs/{run_id}/rrd/{path:path}", response_class=FileResponse)
-def run_rrd(run_id: int, path: str, store: StoreDep) -> FileResponse:
+def run_rrd(run_id: IdPath, path: str, store: StoreDep) -> FileResponse:
     """One of the run's .rrd files (400 if the path leaves the run's directory)."""
     if not path.endswith(".rrd"):
         raise RequestValidationError(field_error(["path", "path"], "path: must name an .rrd file"))
@@ -169,7 +170,7 @@ def run_rrd(run_id: int, path: str, store: StoreDep) -> FileResponse:
 
 
 @router.options("/runs/{run_id}/rrd/{path:path}", include_in_schema=False)
-def run_rrd_preflight(run_id: int, path: str) -> Response:
+def run_rrd_preflight(run_id: IdPath, path: str) -> Response:
     """CORS preflight of a ranged fetch from a viewer on another origin."""
     headers = {**RRD_HEADERS, "Access-Control-Allow-Methods": "GET, HEAD, OPTIONS",
                "Access-Control-Allow-Headers": "Range"}  # fmt: skip
@@ -220,7 +221,7 @@ def _pareto_file(store: Store, runs: list, rid: str) -> FileResponse:
 
 # Path parameters, not a query: the viewer mangles the query string of the URL it opens.
 @router.get("/experiments/{experiment_id}/pareto.rrd", response_class=FileResponse)
-def experiment_pareto(experiment_id: int, store: StoreDep) -> FileResponse:
+def experiment_pareto(experiment_id: IdPath, store: StoreDep) -> FileResponse:
     """Reward/penalty Pareto recording over an experiment's runs."""
     store.get_experiment(experiment_id)
     runs, _ = store.list_runs(experiment_id=experiment_id)
@@ -228,7 +229,7 @@ def experiment_pareto(experiment_id: int, store: StoreDep) -> FileResponse:
 
 
 @router.get("/sweeps/{sweep_id}/pareto.rrd", response_class=FileResponse)
-def sweep_pareto(sweep_id: int, store: StoreDep) -> FileResponse:
+def sweep_pareto(sweep_id: IdPath, store: StoreDep) -> FileResponse:
     """Reward/penalty Pareto recording over a sweep's runs (tagged sweep:<id>)."""
     runs, _ = store.list_runs(tag=f"sweep:{sweep_id}")
     if not runs:

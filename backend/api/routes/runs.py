@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response, status
 
 from backend.api.filters import RunFiltersDep
+from backend.bounds import IdPath
 from backend.deps import StoreDep
 from backend.schemas import (
     ParamsIn,
@@ -44,13 +45,13 @@ def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
 
 
 @router.get("/{run_id}")
-def get_run(run_id: int, store: StoreDep) -> RunDetail:
+def get_run(run_id: IdPath, store: StoreDep) -> RunDetail:
     """One run with its params and metric summary."""
     return run_detail(store, run_id)
 
 
 @router.patch("/{run_id}")
-def update_run(run_id: int, body: RunUpdate, store: StoreDep) -> RunDetail:
+def update_run(run_id: IdPath, body: RunUpdate, store: StoreDep) -> RunDetail:
     """Change a run's name, tags, notes or status."""
     store.update_run(run_id, tags=body.tags, notes=body.notes, name=body.name)
     if body.status is not None:
@@ -59,20 +60,20 @@ def update_run(run_id: int, body: RunUpdate, store: StoreDep) -> RunDetail:
 
 
 @router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT)
-def delete_run(run_id: int, store: StoreDep) -> Response:
+def delete_run(run_id: IdPath, store: StoreDep) -> Response:
     """Delete a run with its metrics, params, events and artifact files."""
     store.delete_run(run_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
 @router.post("/{run_id}/params")
-def log_params(run_id: int, body: ParamsIn, store: StoreDep) -> ParamsPublic:
+def log_params(run_id: IdPath, body: ParamsIn, store: StoreDep) -> ParamsPublic:
     """Add or overwrite params (nested dicts flattened with '.')."""
     store.log_params(run_id, body.params)
     return ParamsPublic(params=store.get_params(run_id))
 
 
 @router.get("/{run_id}/params")
-def get_params(run_id: int, store: StoreDep) -> ParamsPublic:
+def get_params(run_id: IdPath, store: StoreDep) -> ParamsPublic:
     """A run's params as stored (text values)."""
     return ParamsPublic(params=store.get_params(run_id))

@@ -14,6 +14,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
+from backend.bounds import IdPath
 from backend.deps import HubDep, StoreDep
 from backend.live import LiveHub
 
@@ -24,7 +25,7 @@ router = APIRouter(tags=["stream"])
 RETRY_MS = 2000
 
 
-def existing_run(run_id: int, store: StoreDep) -> int:
+def existing_run(run_id: IdPath, store: StoreDep) -> int:
     """404 before the stream starts, not an error in the middle of it."""
     return store.get_run(run_id).id
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import contextlib
 from collections import Counter
 from datetime import UTC, datetime
+from typing import Annotated
 
-from fastapi import APIRouter, status
+from fastapi import APIRouter, Query, status
 
 from backend.api.routes.jobs import JobsDep
+from backend.bounds import IdPath, Offset
 from backend.jobs.queue import JobView, SweepView
 from backend.jobs.runtime import JobsRuntime
 from backend.jobs.schemas import PresetPublic, SweepCreate, SweepPublic, SweepsPublic
@@ -33,7 +35,8 @@ def create_sweep(body: SweepCreate, jobs: JobsDep) -> SweepPublic:
         base, grid = preset_request(body.preset, base, grid, body.seeds)
     expansion = expand(base, grid)  # 422 before anything is stored
     label = body.name or body.preset or "sweep"
-    experiment = body.experiment or f"{label} {datetime.now(UTC):%Y-%m-%d %H:%M:%S}"
+    # the label is cut so that name + time fits the experiments.name column
+    experiment = body.experiment or f"{label[:170]} {datetime.now(UTC):%Y-%m-%d %H:%M:%S}"
     exp = jobs.store.get_or_create_experiment(experiment)
     sweep = jobs.queue.create_sweep(
         name=body.name, experiment_id=exp.id, preset=body.preset, base_config=base, grid=grid,
@@ -50,20 +53,22 @@ def create_sweep(body: SweepCreate, jobs: JobsDep) -> SweepPublic:
 
 
 @router.get("")
-def list_sweeps(jobs: JobsDep, limit: int = 50, offset: int = 0) -> SweepsPublic:
+def list_sweeps(
+    jobs: JobsDep, limit: Annotated[int, Query(ge=1, le=1000)] = 50, offset: Offset = 0
+) -> SweepsPublic:
     """Sweeps, newest first, each with its jobs' states and progress."""
     sweeps, count = jobs.queue.list_sweeps(limit, offset)
     return SweepsPublic(data=[_public(jobs, s) for s in sweeps], count=count)
 
 
 @router.get("/{sweep_id}")
-def get_sweep(sweep_id: int, jobs: JobsDep) -> SweepPublic:
+def get_sweep(sweep_id: IdPath, jobs: JobsDep) -> SweepPublic:
     """One sweep: how many of its jobs are in each state, overall progress, and every job."""
     return _public(jobs, jobs.queue.get_sweep(sweep_id))
 
 
 @router.post("/{sweep_id}/cancel")
-def cancel_sweep(sweep_id: int, jobs: JobsDep) -> SweepPublic:
+def cancel_sweep(sweep_id: IdPath, jobs: JobsDep) -> SweepPublic:
     """Cancel every job of the sweep that has not ended."""
     sweep = jobs.queue.get_sweep(sweep_id)
     for job in _jobs_of(jobs, sweep_id):

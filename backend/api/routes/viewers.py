@@ -8,9 +8,11 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.bounds import IdPath
 from backend.deps import StoreDep
 from backend.errors import field_error
 from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
+from storage.limits import MAX_ID
 
 router = APIRouter(prefix="/viewers", tags=["viewers"])
 _manager_lock = threading.Lock()
@@ -19,7 +21,7 @@ _manager_lock = threading.Lock()
 class ViewerCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    run_id: int = Field(ge=1)
+    run_id: int = Field(ge=1, le=MAX_ID)
     mode: Literal["replay", "live"] = "live"
     """replay: scrub a recorded rollout; live: run the policy with a target slider"""
     rollout: str | None = Field(None, min_length=1, max_length=500)
@@ -81,7 +83,7 @@ def list_viewers(viewers: ViewersDep) -> ViewersPublic:
 
 
 @router.delete("/{viewer_id}", status_code=status.HTTP_204_NO_CONTENT)
-def stop_viewer(viewer_id: int, viewers: ViewersDep) -> Response:
+def stop_viewer(viewer_id: IdPath, viewers: ViewersDep) -> Response:
     """Stop a viewer (SIGTERM, then SIGKILL after 5 s)."""
     if not viewers.stop(viewer_id):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"viewer {viewer_id} not found")

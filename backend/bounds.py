@@ -1,0 +1,121 @@
+"""Bounded types for request fields, derived from the columns they are stored in (storage.limits).
+
+`Text(models.Run.name)` is a string no longer than the column with no NUL; `Int(models.Job.priority)`
+an integer the column holds on PostgreSQL (32-bit INTEGER); `Json()` a JSON value no deeper and no
+larger than storage.limits allows. The bounds appear in the OpenAPI schema (maxLength, minimum,
+maximum), and a value outside them is a 422 naming the field on SQLite and PostgreSQL alike.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import Path, Query, Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import AfterValidator, Field
+from pydantic_core import PydanticCustomError
+from sqlalchemy.orm import InstrumentedAttribute
+
+from backend.errors import field_error
+from storage import models
+from storage.limits import (
+    MAX_ID,
+    MAX_JSON_BYTES,
+    MAX_JSON_DEPTH,
+    MAX_TAG_LENGTH,
+    MAX_TAGS,
+    MAX_TEXT_LENGTH,
+    int_range,
+    json_problem,
+    max_length,
+    unstorable,
+)
+from storage.params import flatten
+
+PARAM_KEY_LENGTH = max_length(models.Param.key)
+JSON_VALUE_ERROR = "json_value"
+"""the error type of a JSON field's bounds; its ctx["where"] is the path inside the field"""
+
+
+def _no_nul(v: str) -> str:
+    if (problem := unstorable(v)) is not None:
+        raise ValueError(problem)
+    return v
+
+
+def Text(column: InstrumentedAttribute | None = None, *, min_length: int = 0) -> Any:  # noqa: N802
+    """A string that fits `column` (or an unbounded TEXT column's API limit) and has no NUL."""
+    limit = max_length(column) if column is not None else MAX_TEXT_LENGTH
+    return Annotated[str, Field(min_length=min_length, max_length=limit), AfterValidator(_no_nul)]
+
+
+def Int(column: InstrumentedAttribute, *, ge: int | None = None) -> Any:  # noqa: N802
+    """An integer `column` can hold on every database (`ge` narrows the lower bound)."""
+    lo, hi = int_range(column)
+    return Annotated[int, Field(ge=lo if ge is None else max(lo, ge), le=hi)]
+
+
+def _json_checker(max_depth: int, max_bytes: int):  # noqa: ANN202
+    def check(v: Any) -> Any:
+        problem = json_problem(v, max_depth, max_bytes)
+        if problem is not None:
+            where, why = problem
+            # errors.py appends `where` to the error's loc: body.config.gamma, not body.config
+            raise PydanticCustomError(JSON_VALUE_ERROR, why, {"where": where})
+        return v
+
+    return check
+
+
+def Json(  # noqa: N802
+    kind: Any = dict[str, Any], max_depth: int = MAX_JSON_DEPTH, max_bytes: int = MAX_JSON_BYTES
+) -> Any:
+    """A JSON value of type `kind`, at most `max_depth` levels deep and `max_bytes` encoded."""
+    return Annotated[
+        kind,
+        AfterValidator(_json_checker(max_depth, max_bytes)),
+        Field(description=f"JSON, at most {max_depth} levels deep and {max_bytes} bytes"),
+    ]
+
+
+def _param_keys_fit(v: dict[str, Any]) -> dict[str, Any]:
+    for key in flatten(v):
+        if len(key) > PARAM_KEY_LENGTH:
+            raise ValueError(
+                f"{key[:60]}…: flattened keys are at most {PARAM_KEY_LENGTH} characters"
+            )
+    return v
+
+
+Config = Annotated[Json(), AfterValidator(_param_keys_fit)]
+"""A run config or params: bounded JSON whose flattened keys fit the params table"""
+
+Tag = Annotated[str, Field(min_length=1, max_length=MAX_TAG_LENGTH), AfterValidator(_no_nul)]
+Tags = Annotated[list[Tag], Field(max_length=MAX_TAGS)]
+
+IdPath = Annotated[int, Path(ge=0, le=MAX_ID, description="a row id")]
+"""An id in the URL path: ids are 64-bit, a larger number is a 422, an unknown one a 404"""
+IdQuery = Annotated[int | None, Query(ge=0, le=MAX_ID, description="a row id")]
+Offset = Annotated[int, Query(ge=0, le=MAX_ID)]
+
+
+def parse_ids(items: list[str], name: str) -> list[int]:
+    """Run ids given as text (`?run_ids=1,2`) → ints, or a 422 naming the query field."""
+    ids = []
+    for item in items:
+        item = item.strip()
+        if not (item.isascii() and item.isdigit()) or int(item) > MAX_ID:
+            msg = f"{item[:40]!r} is not a run id (an integer from 0 to {MAX_ID})"
+            raise RequestValidationError(field_error(["query", name], msg, "int_parsing"))
+        ids.append(int(item))
+    return ids
+
+
+def no_nul_in_query(request: Request) -> None:
+    """422 for a NUL in any query parameter: PostgreSQL cannot compare text holding one."""
+    for key, value in request.query_params.multi_items():
+        if "\x00" in key or "\x00" in value:
+            name = key.replace("\x00", "\\x00")
+            raise RequestValidationError(
+                field_error(["query", name], "must not contain NUL characters")
+            )
