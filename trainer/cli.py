@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 from pydantic import ValidationError
 
-from trainer.config import TrainConfig, field_docs
+from trainer.config import TrainConfig, error_message, field_docs
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,12 +49,26 @@ def _field_kwargs(annotation: Any) -> dict[str, Any]:
     return {"type": annotation}
 
 
+_BOUND_SIGNS = {"gt": ">", "ge": "≥", "lt": "<", "le": "≤"}
+
+
+def _range(field: Any) -> str:
+    """`; range > 0, ≤ 10000000000` from the field's bounds (the schema's minimum/maximum)."""
+    parts = [
+        f"{sign} {getattr(m, attr)}"
+        for m in field.metadata
+        for attr, sign in _BOUND_SIGNS.items()
+        if getattr(m, attr, None) is not None
+    ]
+    return f"; range {', '.join(parts)}" if parts else ""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m trainer", description="Train a value-constrained MPO agent.")
     docs = field_docs()
     for name, field in TrainConfig.model_fields.items():
         default = field.default
-        help_ = f"{docs.get(name, '')} (default: {default}, or the task preset)"
+        help_ = f"{docs.get(name, '')} (default: {default}, or the task preset{_range(field)})"
         p.add_argument(_option(name), dest=name, default=None, help=help_, **_field_kwargs(
             field.annotation
         ))  # fmt: skip
@@ -88,7 +102,7 @@ def parse_config(argv: Sequence[str] | None = None) -> tuple[TrainConfig, argpar
 
 
 def _describe(err: Any) -> str:
-    msg = str(err["msg"]).removeprefix("Value error, ")
+    msg = error_message(err)
     if err["loc"]:
         return f"{_option(str(err['loc'][0]))}: {msg}"
     field, _, rest = msg.partition(": ")  # model-level checks start with the field's name

@@ -8,6 +8,7 @@ are listed in ``CPU_DEPARTURES`` and named in the field docstrings.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from pydantic import (
@@ -19,6 +20,7 @@ from pydantic import (
     model_validator,
 )
 
+from storage.limits import INT32_MAX
 from trainer.task_specs import TASK_SPECS, TaskSpec, get_spec
 
 METHODS = (
@@ -97,6 +99,19 @@ COMPILE_AUTO_MIN_STEPS = 50_000
 """``compile="auto"`` compiles runs of at least this many env steps: the compile takes 10–40 s
 once, which a shorter run does not win back"""
 
+# Ranges of the numeric fields (Field bounds below; they appear in GET /api/jobs/schema, the
+# launch form and `anycost train --help`). Upper bounds keep a config within what one machine
+# can hold and a database column can store, not what is sensible for a task.
+MAX_STEPS = 10**10
+"""env steps: far beyond any run here, well inside the int64 step column"""
+MAX_SEED = INT32_MAX
+"""runs.seed is a 32-bit INTEGER column (and numpy seeds take < 2**32)"""
+MAX_REPLAY = 10_000_000
+"""transitions in replay: ~1 GB per 10 observation floats per transition at the cap"""
+MAX_HIDDEN = 4096
+MAX_LAYERS = 8
+_HIDDEN_ITEMS = {"items": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN}}
+
 _CHOICES: dict[str, tuple[str, tuple[str, ...]]] = {
     "task": ("task", tuple(sorted(TASK_SPECS))),
     "method": ("method", METHODS),
@@ -109,7 +124,8 @@ _CHOICES: dict[str, tuple[str, tuple[str, ...]]] = {
 class TrainConfig(BaseModel):
     """Everything one training run needs; ``TrainConfig.model_json_schema()`` feeds the UI."""
 
-    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
+    # allow_inf_nan=False: JSON has no NaN, a stored NaN came back as null and failed validation
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, allow_inf_nan=False)
 
     # --- what to train -------------------------------------------------------------------
     task: str = Field("cartpole-swingup", json_schema_extra={"enum": sorted(TASK_SPECS)})
@@ -118,31 +134,31 @@ class TrainConfig(BaseModel):
     """constrained | constrained-global | fixed-penalty | clipped-penalty | unconstrained | original"""
     bound: float | None = None
     """per-step reward lower bound r̄ (default: the task's); for velocity tasks the target speed"""
-    alpha: float | None = None
+    alpha: float | None = Field(None, ge=0, le=1e6)
     """penalty weight α of fixed-penalty and clipped-penalty (r − α·c)"""
     target: float | None = None
     """velocity tasks: fixed target velocity (m/s)"""
     target_range: tuple[float, float] | None = None
     """velocity tasks: train a conditional policy on z ~ U[lo, hi] per episode (Sec. III-D)"""
-    steps: int = 200_000
+    steps: int = Field(200_000, gt=0, le=MAX_STEPS)
     """environment steps to train for (over all actors)"""
-    seed: int = 0
+    seed: int = Field(0, ge=0, le=MAX_SEED)
     """seed for torch, numpy and the environments"""
 
     # --- schedule ------------------------------------------------------------------------
-    eval_every: int = 10_000
+    eval_every: int = Field(10_000, gt=0, le=MAX_STEPS)
     """env steps between evaluations (also one at the end)"""
-    eval_episodes: int = 5
+    eval_episodes: int = Field(5, gt=0, le=1000)
     """episodes per evaluation for each protocol (sampled actions, policy mean)"""
-    eval_max_steps: int | None = None
+    eval_max_steps: int | None = Field(None, gt=0, le=10_000_000)
     """cut evaluation episodes after this many steps (None: the full episode; tests use less)"""
-    eval_grid: int = 5
+    eval_grid: int = Field(5, gt=0, le=100)
     """conditional runs: number of targets evaluated across target_range"""
-    checkpoint_every: int = 20_000
+    checkpoint_every: int = Field(20_000, gt=0, le=MAX_STEPS)
     """env steps between checkpoints (also on SIGTERM/SIGINT and at the end)"""
-    log_every: int = 1_000
+    log_every: int = Field(1_000, gt=0, le=MAX_STEPS)
     """env steps between train/learner metric points and progress lines"""
-    actors: int = 1
+    actors: int = Field(1, gt=0, le=256)
     """1: act in-process; N > 1: N actor processes feeding the learner"""
     device: str = Field("auto", json_schema_extra={"enum": list(DEVICES)})
     """auto | cpu | cuda"""
@@ -155,64 +171,68 @@ class TrainConfig(BaseModel):
     """stream the training recording live to a Rerun gRPC endpoint on 127.0.0.1 (URL on the run page)"""
 
     # --- networks (Table IV) -------------------------------------------------------------
-    policy_hidden: tuple[int, ...] = (100, 100)
+    policy_hidden: tuple[int, ...] = Field(
+        (100, 100), min_length=1, max_length=MAX_LAYERS, json_schema_extra=_HIDDEN_ITEMS
+    )
     """hidden units of the policy MLP"""
-    critic_hidden: tuple[int, ...] = (200, 200)
+    critic_hidden: tuple[int, ...] = Field(
+        (200, 200), min_length=1, max_length=MAX_LAYERS, json_schema_extra=_HIDDEN_ITEMS
+    )
     """hidden units of the critic torso (first layer shared by Q_r, Q_c and λ')"""
-    init_std: float = 0.5
+    init_std: float = Field(0.5, gt=0, le=10)
     """initial policy standard deviation (in units of half the action range)"""
-    max_std: float = 1.0
+    max_std: float = Field(1.0, gt=0, le=10)
     """cap on the policy standard deviation (probe notes: σ grows without one)"""
 
     # --- optimisation (Table IV) ---------------------------------------------------------
-    gamma: float = 0.99
+    gamma: float = Field(0.99, gt=0, lt=1)
     """discount γ"""
-    policy_lr: float = 1e-5
+    policy_lr: float = Field(1e-5, gt=0, le=1)
     """Adam learning rate of the policy"""
-    critic_lr: float = 1e-4
+    critic_lr: float = Field(1e-4, gt=0, le=1)
     """Adam learning rate of the critic (Q heads and λ')"""
-    dual_lr: float = 1e-2
+    dual_lr: float = Field(1e-2, gt=0, le=1)
     """learning rate of the MPO duals (temperature: Adam; KL duals: log-space steps)"""
-    beta: float = 1.0
+    beta: float = Field(1.0, ge=0, le=1e6)
     """constraint loss scale β (Appendix A-B)"""
-    epsilon: float = 0.1
+    epsilon: float = Field(0.1, gt=0, le=10)
     """E-step KL bound ε"""
-    epsilon_mean: float = 1e-2
+    epsilon_mean: float = Field(1e-2, gt=0, le=10)
     """M-step KL bound on the mean ε_μ"""
-    epsilon_cov: float = 1e-5
+    epsilon_cov: float = Field(1e-5, gt=0, le=10)
     """M-step KL bound on the covariance ε_Σ"""
-    epsilon_penalty: float = 1e-3
+    epsilon_penalty: float = Field(1e-3, gt=0, le=10)
     """E-step KL bound of the out-of-bounds action penalty (MO-MPO style; 1e-2 on cartpole)"""
-    lambda_epsilon: float = 1e-3
+    lambda_epsilon: float = Field(1e-3, gt=0, lt=0.5)
     """ε of the λ' clamp: (exp(λ'_max) + 1)⁻¹ = ε"""
-    lambda_min: float = -5.0
+    lambda_min: float = Field(-5.0, ge=-100, le=100)
     """lower clamp λ'_min of the log multiplier"""
-    grad_clip: float = 40.0
+    grad_clip: float = Field(40.0, gt=0, le=1e6)
     """gradient norm clip for critic and policy"""
 
     # --- data ----------------------------------------------------------------------------
-    batch_size: int = 32
+    batch_size: int = Field(32, gt=0, le=4096)
     """sequences per learner batch"""
-    seq_len: int = 4
+    seq_len: int = Field(4, gt=0, le=1000)
     """Retrace sequence length (targets bootstrap after this many steps)"""
-    num_samples: int = 20
+    num_samples: int = Field(20, gt=0, le=1000)
     """actions sampled per state for the E-step and the Retrace expectation"""
     retrace: bool = True
     """Retrace traces (Eq. 7); off: c_k = 1, the uncorrected n-step return of each sequence"""
-    retrace_lambda: float = 1.0
+    retrace_lambda: float = Field(1.0, ge=0, le=1)
     """trace coefficient: c_k = retrace_lambda · min(1, π/b) (Eq. 7 has 1)"""
-    cost_loss_weight: float = 1.0
+    cost_loss_weight: float = Field(1.0, gt=0, le=1e6)
     """weight of the cost heads' squared error in the critic loss (cartpole: 1e-2, because its
     Q_c in N reaches ~1000 against Q_r ≤ 100 and its error otherwise drives the shared torso)"""
-    replay_size: int = 1_000_000
+    replay_size: int = Field(1_000_000, gt=0, le=MAX_REPLAY)
     """replay capacity in transitions"""
-    learning_starts: int = 1_000
+    learning_starts: int = Field(1_000, ge=0, le=MAX_STEPS)
     """env steps collected before the first learner update"""
-    updates_per_step: float = 1.0
+    updates_per_step: float = Field(1.0, gt=0, le=1000)
     """learner updates per env step"""
-    target_update_period: int = 100
+    target_update_period: int = Field(100, gt=0, le=10_000_000)
     """learner updates between target-network copies"""
-    weight_sync_every: int = 100
+    weight_sync_every: int = Field(100, gt=0, le=10_000_000)
     """learner updates between weight broadcasts to actor processes"""
 
     @model_validator(mode="before")
@@ -233,50 +253,22 @@ class TrainConfig(BaseModel):
             raise ValueError(f"unknown {label} {v!r}; allowed: {', '.join(allowed)}")
         return v
 
-    @field_validator(
-        "steps", "eval_every", "eval_episodes", "checkpoint_every", "log_every", "actors",
-        "batch_size", "seq_len", "num_samples", "replay_size", "target_update_period",
-        "weight_sync_every", "eval_grid",
-    )  # fmt: skip
-    @classmethod
-    def _positive_int(cls, v: int) -> int:
-        if v <= 0:
-            raise ValueError("must be > 0")
-        return v
-
-    @field_validator(
-        "gamma", "policy_lr", "critic_lr", "dual_lr", "epsilon", "epsilon_mean", "epsilon_cov",
-        "epsilon_penalty", "lambda_epsilon", "init_std", "max_std", "grad_clip",
-        "cost_loss_weight",
-    )  # fmt: skip
-    @classmethod
-    def _positive_float(cls, v: float) -> float:
-        if v <= 0:
-            raise ValueError("must be > 0")
-        return v
-
     @field_validator("policy_hidden", "critic_hidden")
     @classmethod
     def _hidden(cls, v: tuple[int, ...]) -> tuple[int, ...]:
-        if not v or any(h <= 0 for h in v):
-            raise ValueError("needs at least one layer, every size > 0")
+        if not v or any(not 0 < h <= MAX_HIDDEN for h in v):
+            raise ValueError(f"needs at least one layer, every size in 1 … {MAX_HIDDEN}")
         return v
 
     @model_validator(mode="after")
     def _consistent(self) -> TrainConfig:
         spec = self.spec
-        if not 0 < self.gamma < 1:
-            raise ValueError("gamma: must lie in (0, 1)")
-        if not 0 < self.lambda_epsilon < 0.5:
-            raise ValueError("lambda_epsilon: must lie in (0, 0.5) so that λ'_max > 0")
         if self.lambda_min >= self.lambda_max:
             raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
         if self.init_std > self.max_std:
             raise ValueError("init_std: must not exceed max_std")
         if self.method in ("fixed-penalty", "clipped-penalty") and self.alpha is None:
             raise ValueError(f"alpha: method {self.method} needs a penalty weight (--alpha)")
-        if self.alpha is not None and self.alpha < 0:
-            raise ValueError("alpha: must be >= 0")
         if spec.velocity_task:
             self._check_velocity(spec)
         else:
@@ -346,3 +338,30 @@ class TrainConfig(BaseModel):
 def field_docs() -> dict[str, str]:
     """One-line help per field, from the docstrings under the fields (for the CLI)."""
     return {name: f.description or "" for name, f in TrainConfig.model_fields.items()}
+
+
+_BOUND_MESSAGES = {
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be ≥ {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be ≤ {le}",
+    "finite_number": "must be a finite number",
+    "too_short": "needs at least {min_length} item(s)",
+    "too_long": "at most {max_length} items",
+}
+
+
+def _number(v: Any) -> Any:
+    return str(int(v)) if isinstance(v, float) and v.is_integer() else v
+
+
+def error_message(err: Mapping[str, Any]) -> str:
+    """One pydantic error of TrainConfig as the short message the CLI and the API show."""
+    template = _BOUND_MESSAGES.get(err["type"])
+    if template is not None:
+        ctx = {k: _number(v) for k, v in err.get("ctx", {}).items()}
+        try:
+            return template.format(**ctx)
+        except (KeyError, IndexError):
+            pass
+    return str(err["msg"]).removeprefix("Value error, ")

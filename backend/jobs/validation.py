@@ -14,14 +14,14 @@ from typing import Any
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 
-from trainer.config import TrainConfig
+from trainer.config import TrainConfig, error_message
 
 
 def config_errors(e: ValidationError, prefix: Sequence[str | int]) -> list[dict[str, Any]]:
     """TrainConfig's errors as FastAPI 422 details under `prefix` (e.g. body.config)."""
     out = []
     for err in e.errors():
-        msg = str(err["msg"]).removeprefix("Value error, ")
+        msg = error_message(err)
         loc = list(err["loc"])
         if not loc:
             field, sep, rest = msg.partition(": ")

@@ -42,6 +42,10 @@ export interface SchemaProp {
   default?: unknown;
   description?: string;
   title?: string;
+  minimum?: number;
+  maximum?: number;
+  exclusiveMinimum?: number;
+  exclusiveMaximum?: number;
 }
 export interface ConfigSchema {
   properties: Record<string, SchemaProp>;

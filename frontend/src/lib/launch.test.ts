@@ -7,9 +7,9 @@ const schema: ConfigSchema = {
   properties: {
     task: { type: "string", default: "cartpole-swingup", description: "task name" },
     method: { type: "string", default: "constrained", description: "constrained | fixed-penalty | clipped-penalty | unconstrained" },
-    alpha: { anyOf: [{ type: "number" }, { type: "null" }], default: null },
+    alpha: { anyOf: [{ type: "number", minimum: 0, maximum: 1000000 }, { type: "null" }], default: null },
     target_range: { anyOf: [{ type: "array", prefixItems: [{ type: "number" }, { type: "number" }] }, { type: "null" }], default: null },
-    steps: { type: "integer", default: 200000 },
+    steps: { type: "integer", default: 200000, exclusiveMinimum: 0, maximum: 10000000000 },
     seed: { type: "integer", default: 0 },
     policy_hidden: { type: "array", items: { type: "integer" }, default: [100, 100] },
     record_rollouts: { type: "boolean", default: false },
@@ -27,6 +27,13 @@ describe("formFields", () => {
     expect(by.target_range.kind).toBe("pair");
     expect([by.policy_hidden.kind, by.policy_hidden.group]).toEqual(["list", "advanced"]);
     expect(by.steps.group).toBe("run");
+  });
+
+  it("shows the schema's bounds of a number field", () => {
+    const by = Object.fromEntries(specs.map((s) => [s.name, s]));
+    expect(by.steps.range).toBe("> 0, ≤ 10000000000");
+    expect(by.alpha.range).toBe("≥ 0, ≤ 1000000");
+    expect(by.seed.range).toBeUndefined();
   });
 });
 

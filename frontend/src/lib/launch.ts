@@ -25,6 +25,8 @@ export interface FieldSpec {
   choices?: string[];
   /** a number field that takes "a, b, c" to sweep over those values */
   sweepable: boolean;
+  /** the schema's bounds as text ("> 0, ≤ 10000000000"), when it has any */
+  range?: string;
 }
 
 const GROUP_OF: Record<string, FieldGroup> = {
@@ -63,6 +65,17 @@ function choicesOf(p: SchemaProp): string[] | undefined {
   return undefined;
 }
 
+/** The bounds of a number field (TrainConfig's Field ranges) as "> 0, ≤ 1". */
+export function rangeOf(p: SchemaProp): string | undefined {
+  const main = (p.anyOf ?? [p]).find((a) => a.type !== "null") ?? p;
+  const parts: string[] = [];
+  if (main.exclusiveMinimum !== undefined) parts.push(`> ${main.exclusiveMinimum}`);
+  if (main.minimum !== undefined) parts.push(`≥ ${main.minimum}`);
+  if (main.exclusiveMaximum !== undefined) parts.push(`< ${main.exclusiveMaximum}`);
+  if (main.maximum !== undefined) parts.push(`≤ ${main.maximum}`);
+  return parts.length ? parts.join(", ") : undefined;
+}
+
 /** The form's fields in the schema's order. */
 export function formFields(schema: ConfigSchema): FieldSpec[] {
   return Object.entries(schema.properties).map(([name, p]) => {
@@ -77,6 +90,7 @@ export function formFields(schema: ConfigSchema): FieldSpec[] {
       description: p.description ?? "",
       choices: choicesOf(p),
       sweepable: kind === "int" || kind === "float",
+      range: rangeOf(p),
     };
   });
 }

@@ -91,7 +91,8 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
       h("label", { for: id, title: spec.name }, spec.label), input,
       // A select's description (the list of choices, the registry it comes from) says nothing
       // the select does not.
-      spec.description && !choices ? h("div", { class: "muted small field-help" }, spec.description) : null, error);
+      spec.description && !choices ? h("div", { class: "muted small field-help" }, spec.description) : null,
+      spec.range ? h("div", { class: "muted small field-range" }, `range ${spec.range}`) : null, error);
     const ui = { spec, wrap, input, error };
     fields.set(spec.name, ui);
     return ui;
