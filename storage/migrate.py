@@ -22,10 +22,19 @@ def alembic_config(url: str) -> Config:
 def _run(url: str, action, revision: str) -> None:  # noqa: ANN001 - an alembic command
     engine = make_engine(url, for_writes=True)  # SQLite: hold the write lock for the whole run
     try:
-        with engine.begin() as conn:
-            cfg = alembic_config(url)
-            cfg.attributes["connection"] = conn
-            action(cfg, revision)
+        with engine.connect() as conn:
+            sqlite = conn.dialect.name == "sqlite"
+            if sqlite:
+                # SQLite's procedure for rebuilding a table (batch migrations): foreign keys off,
+                # set outside any transaction (inside one the pragma is ignored), or dropping a
+                # parent table cascades to its children. Checked again before the commit.
+                conn.connection.dbapi_connection.execute("PRAGMA foreign_keys=OFF")
+            with conn.begin():
+                cfg = alembic_config(url)
+                cfg.attributes["connection"] = conn
+                action(cfg, revision)
+                if sqlite and conn.exec_driver_sql("PRAGMA foreign_key_check").first():
+                    raise RuntimeError(f"migration left rows with dangling foreign keys in {url}")
     finally:
         engine.dispose()
 

@@ -62,8 +62,14 @@ class Experiment(Base):
     created_at: Mapped[datetime] = mapped_column(TIMESTAMP, default=utcnow)
 
 
+# sqlite_autoincrement on every table whose ids name files or are followed by a cursor or a
+# link: without it SQLite gives a deleted row's id to the next row (migrations 0003, 0004).
+AUTOINCREMENT = {"sqlite_autoincrement": True}
+
+
 class Run(Base):
     __tablename__ = "runs"
+    __table_args__ = AUTOINCREMENT  # runs/<id>/ names the run's files
     id: Mapped[int] = mapped_column(PK, primary_key=True)
     experiment_id: Mapped[int] = mapped_column(ForeignKey("experiments.id", ondelete="CASCADE"))
     name: Mapped[str | None] = mapped_column(String(200))
@@ -107,7 +113,7 @@ class MetricChunk(Base):
     wall_times: Mapped[bytes] = mapped_column(LargeBinary)  # float64 seconds since the epoch
     __table_args__ = (
         Index("ix_metrics_run_key_step", "run_id", "key", "step_max"),
-        {"sqlite_autoincrement": True},  # ids never reused: the live stream's cursor
+        AUTOINCREMENT,  # ids never reused: the live stream's cursor
     )
 
 
@@ -144,14 +150,17 @@ class Artifact(Base):
     meta: Mapped[dict[str, Any]] = mapped_column("metadata", JSON, default=dict)
     size: Mapped[int] = mapped_column(BigInteger, default=0)
     created_at: Mapped[datetime] = mapped_column(TIMESTAMP, default=utcnow)
-    __table_args__ = (UniqueConstraint("run_id", "path", name="uq_artifacts_run_path"),)
+    __table_args__ = (
+        UniqueConstraint("run_id", "path", name="uq_artifacts_run_path"),
+        AUTOINCREMENT,
+    )
 
 
 class Event(Base):
     """Run events: status changes, new artifacts, evaluations, errors, notes."""
 
     __tablename__ = "events"
-    __table_args__ = {"sqlite_autoincrement": True}
+    __table_args__ = AUTOINCREMENT  # the live stream's cursor
     id: Mapped[int] = mapped_column(PK, primary_key=True)
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
     step: Mapped[int | None] = mapped_column(BigInteger)
@@ -185,13 +194,14 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(TIMESTAMP, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
     ended_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
-    __table_args__ = (Index("ix_jobs_state_priority", "state", "priority", "id"),)
+    __table_args__ = (Index("ix_jobs_state_priority", "state", "priority", "id"), AUTOINCREMENT)
 
 
 class Sweep(Base):
     """One sweep: a grid (or a named preset of the paper's tables) expanded into jobs."""
 
     __tablename__ = "sweeps"
+    __table_args__ = AUTOINCREMENT  # its runs carry the tag sweep:<id>
     id: Mapped[int] = mapped_column(PK, primary_key=True)
     name: Mapped[str | None] = mapped_column(String(200))
     experiment_id: Mapped[int | None] = mapped_column(

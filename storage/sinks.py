@@ -15,11 +15,16 @@ from urllib.parse import quote
 import httpx
 import orjson
 
-from storage.errors import NotFound, StorageError
+from storage.errors import NotFound, StorageError, storage_full_reason
 
 
 class SinkUnavailable(StorageError):
     """The destination cannot be reached right now (worth retrying)."""
+
+
+class SinkFull(StorageError):
+    """The destination has no room (HTTP 507, a full or read-only disk): retrying soon will not
+    help, so the tracker keeps the data in its local spill file instead."""
 
 
 class StoreSink:
@@ -40,6 +45,8 @@ class StoreSink:
         try:
             return self.store.write_batch(run_id, points, batch_id=batch_id)
         except OperationalError as e:  # unreachable, restarting, locked past busy_timeout
+            if (reason := storage_full_reason(e)) is not None:
+                raise SinkFull(f"database cannot store more: {reason}") from e
             raise SinkUnavailable(f"database unavailable: {e}") from e
 
     def log_params(self, run_id: int, params: dict) -> None:
@@ -79,6 +86,8 @@ class HttpSink:
             r = self.client.request(method, url, **kw)
         except httpx.TransportError as e:  # refused, reset, timed out: the server may come back
             raise SinkUnavailable(f"{self.base} unreachable: {e}") from e
+        if r.status_code == 507:
+            raise SinkFull(f"{method} {url}: HTTP 507: {_detail(r)}")
         if r.status_code >= 500 or r.status_code in (408, 429, 503):
             raise SinkUnavailable(f"{method} {url}: HTTP {r.status_code}")
         if r.status_code == 404:

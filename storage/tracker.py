@@ -25,7 +25,7 @@ from typing import Any
 
 import orjson
 
-from storage.sinks import HttpSink, SinkUnavailable, StoreSink, retry
+from storage.sinks import HttpSink, SinkFull, SinkUnavailable, StoreSink, retry
 
 log = logging.getLogger("anycost.tracker")
 
@@ -59,6 +59,9 @@ class Tracker:
         self._closed = False
         self._thread: threading.Thread | None = None
         self.points_sent = 0
+        self.points_spilled = 0
+        """points kept in the spill file because the destination had no room (HTTP 507)"""
+        self._full_warned = False
         self.last_error: str | None = None
         atexit.register(self.close)
 
@@ -241,6 +244,7 @@ class Tracker:
             try:
                 self.points_sent += self.sink.write_batch(self._need_run(), points, batch_id)
                 wait = 0.2
+                self._full_warned = False
                 with self._lock:
                     self._queue.popleft()
                     self._in_flight -= 1
@@ -252,6 +256,13 @@ class Tracker:
                 self.last_error = str(e)
                 time.sleep(wait)
                 wait = min(5.0, wait * 2)
+            except SinkFull as e:  # no room there: keep the batch here, do not retry it forever
+                self.last_error = str(e)
+                self._spill_loudly(batch_id, points, e)  # before popping: flush() waits for it
+                with self._lock:
+                    self._queue.popleft()
+                    self._in_flight -= 1
+                    self._wake.notify_all()
             except Exception as e:  # a batch the server refuses will never succeed: drop it, loudly
                 log.error("metrics batch %s rejected and dropped: %s", batch_id, e)
                 self.last_error = str(e)
@@ -268,6 +279,30 @@ class Tracker:
         self.spill_dir.mkdir(parents=True, exist_ok=True)
         with open(self._spill_path(), "ab") as f:
             f.write(orjson.dumps({"batch_id": batch_id, "points": points}) + b"\n")
+
+    def _spill_loudly(self, batch_id: str, points: dict, why: Exception) -> None:
+        """Spill a batch the destination refused for lack of room, saying so once per episode."""
+        n = sum(len(c["step"]) for c in points.values())
+        try:
+            self._spill(batch_id, points)
+        except OSError as e:
+            log.error(
+                "metrics batch %s (%d points) lost: %s, and spilling failed: %s",
+                batch_id,
+                n,
+                why,
+                e,
+            )
+            return
+        self.points_spilled += n
+        if not self._full_warned:
+            self._full_warned = True
+            log.warning(
+                "%s; metrics are kept in %s and sent again after the next successful write "
+                "or when the run is resumed",
+                why,
+                self._spill_path(),
+            )
 
     def _replay_spilled(self) -> None:
         """Queue batches spilled by this run (this process or an earlier one) for sending again."""
