@@ -50,9 +50,12 @@ def Text(column: InstrumentedAttribute | None = None, *, min_length: int = 0) ->
 
 
 def Int(column: InstrumentedAttribute, *, ge: int | None = None) -> Any:  # noqa: N802
-    """An integer `column` can hold on every database (`ge` narrows the lower bound)."""
+    """An integer `column` can hold on every database (`ge` narrows the lower bound).
+
+    Strict: JSON's true/false are not the integers 1/0 (pydantic's lax mode took them).
+    """
     lo, hi = int_range(column)
-    return Annotated[int, Field(ge=lo if ge is None else max(lo, ge), le=hi)]
+    return Annotated[int, Field(ge=lo if ge is None else max(lo, ge), le=hi, strict=True)]
 
 
 def _json_checker(max_depth: int, max_bytes: int):  # noqa: ANN202

@@ -112,6 +112,8 @@ MAX_HIDDEN = 4096
 MAX_LAYERS = 8
 _HIDDEN_ITEMS = {"items": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN}}
 
+_NUMBER_TYPES = (int, float, int | None, float | None)
+
 _CHOICES: dict[str, tuple[str, tuple[str, ...]]] = {
     "task": ("task", tuple(sorted(TASK_SPECS))),
     "method": ("method", METHODS),
@@ -244,6 +246,15 @@ class TrainConfig(BaseModel):
             given = {k: v for k, v in data.items() if not (v is None and k in preset)}
             data = {**preset, **given}
         return data
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_numbers(cls, v: Any, info: ValidationInfo) -> Any:
+        """JSON's true/false are not numbers (pydantic's lax mode read them as 1/0)."""
+        annotation = cls.model_fields[info.field_name].annotation
+        if isinstance(v, bool) and annotation in _NUMBER_TYPES:
+            raise ValueError("must be a number, not a boolean")
+        return v
 
     @field_validator("task", "method", "device", "compile")
     @classmethod

@@ -189,6 +189,8 @@ def test_job_numbers_beyond_the_columns_are_422(client: TestClient) -> None:
         body = {"config": {"steps": 100}, "priority": priority}
         assert_names(client.post("/api/jobs", json=body), "body", "priority")
     assert_names(client.post("/api/jobs", json={"config": {"seed": 1e20}}), "body", "config")
+    assert_names(client.post("/api/jobs", json={"priority": True}), "body", "priority")
+    assert_names(client.post("/api/sweeps", json={"priority": False}), "body", "priority")
     assert_names(client.post("/api/jobs", json={"tags": ["t"] * 10_000}), "body", "tags")
     assert client.get("/api/jobs").json()["count"] == 0
 

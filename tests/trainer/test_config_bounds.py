@@ -92,3 +92,11 @@ def test_the_api_refuses_them_with_the_field_in_loc(tmp_path) -> None:  # noqa: 
         for huge in ({"tags": ["t"] * 10_000}, {"tags": ["x" * 1_000_000]}):
             r = api.post("/api/jobs", json={"config": {"steps": 100}, **huge})
             assert r.status_code == 422 and r.json()["detail"][0]["loc"][:2] == ["body", "tags"]
+
+
+def test_booleans_are_not_numbers() -> None:
+    for field in ("steps", "gamma", "eval_max_steps"):
+        with pytest.raises(ValidationError) as e:
+            TrainConfig.model_validate({field: True})
+        assert e.value.errors()[0]["loc"] == (field,)
+    assert TrainConfig.model_validate({"record_rollouts": True}).record_rollouts
