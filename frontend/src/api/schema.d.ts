@@ -849,7 +849,10 @@ export interface components {
         EventCreate: {
             /** Kind */
             kind: string;
-            /** Payload */
+            /**
+             * Payload
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             payload?: {
                 [key: string]: unknown;
             };
@@ -935,7 +938,10 @@ export interface components {
         };
         /** JobCreate */
         JobCreate: {
-            /** Config */
+            /**
+             * Config
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             config?: {
                 [key: string]: unknown;
             };
@@ -1055,7 +1061,10 @@ export interface components {
         };
         /** ParamsIn */
         ParamsIn: {
-            /** Params */
+            /**
+             * Params
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             params: {
                 [key: string]: unknown;
             };
@@ -1114,7 +1123,10 @@ export interface components {
         };
         /** RunCreate */
         RunCreate: {
-            /** Config */
+            /**
+             * Config
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             config?: {
                 [key: string]: unknown;
             };
@@ -1279,13 +1291,19 @@ export interface components {
         };
         /** SweepCreate */
         SweepCreate: {
-            /** Base */
+            /**
+             * Base
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             base?: {
                 [key: string]: unknown;
             };
             /** Experiment */
             experiment?: string | null;
-            /** Grid */
+            /**
+             * Grid
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             grid?: {
                 [key: string]: unknown[];
             };
@@ -1499,8 +1517,11 @@ export interface operations {
             query?: {
                 /** @description comma-separated states */
                 state?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
+                /** @description a row id */
                 sweep_id?: number | null;
+                /** @description a row id */
                 run_id?: number | null;
                 limit?: number;
                 offset?: number;
@@ -1591,6 +1612,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1622,6 +1644,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1655,6 +1678,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1719,6 +1743,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1790,6 +1815,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 experiment_id: number;
             };
             cookie?: never;
@@ -1819,6 +1845,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -1850,6 +1877,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
                 path: string;
             };
@@ -1880,6 +1908,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -1960,6 +1989,7 @@ export interface operations {
                 tag?: string | null;
                 task?: string | null;
                 method?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
@@ -2038,6 +2068,7 @@ export interface operations {
                 tag?: string | null;
                 task?: string | null;
                 method?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
@@ -2077,6 +2108,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2108,6 +2140,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2137,6 +2170,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2174,6 +2208,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2205,6 +2240,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2240,7 +2276,9 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
+                /** @description a row id */
                 artifact_id: number;
             };
             cookie?: never;
@@ -2269,10 +2307,12 @@ export interface operations {
         parameters: {
             query?: {
                 kind?: string | null;
+                /** @description a row id */
                 after_id?: number | null;
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2304,6 +2344,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2339,6 +2380,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
                 path: string;
             };
@@ -2369,6 +2411,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2409,6 +2452,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2443,6 +2487,7 @@ export interface operations {
                 "idempotency-key"?: string | null;
             };
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2482,6 +2527,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2511,6 +2557,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2544,6 +2591,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2575,6 +2623,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2610,6 +2659,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2746,6 +2796,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -2777,6 +2828,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -2883,6 +2935,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 viewer_id: number;
             };
             cookie?: never;
