@@ -31,6 +31,7 @@ from storage.errors import (
     UnsafePath,
     storage_full_reason,
 )
+from storage.limits import unstorable
 
 log = logging.getLogger("anycost.api")
 
@@ -85,8 +86,8 @@ MAX_ECHOED_INPUT = 200
 def _echoable(value: Any) -> bool:
     if isinstance(value, float):
         return math.isfinite(value)  # JSON has no NaN: echoing one made the 422 itself a 500
-    if isinstance(value, str):
-        return len(value) <= MAX_ECHOED_INPUT
+    if isinstance(value, str):  # a lone surrogate cannot be encoded in the answer either
+        return len(value) <= MAX_ECHOED_INPUT and unstorable(value) is None
     return value is None or isinstance(value, (bool, int))
 
 

@@ -116,6 +116,13 @@ BAD_RUNS = [
 def test_bad_run_fields_are_422_and_nothing_is_stored(client: TestClient) -> None:
     for body, field in BAD_RUNS:
         assert_names(client.post("/api/runs", json=body), "body", field)
+    # a lone surrogate (valid JSON, no database stores it), sent as a careless client would
+    for body, field in (
+        ('{"name": "\\ud800"}', "name"),
+        ('{"config": {"a": "\\udfff"}}', "config"),
+    ):
+        r = client.post("/api/runs", content=body, headers={"Content-Type": "application/json"})
+        assert_names(r, "body", field)
     assert client.get("/api/runs").json()["count"] == 0
 
 
