@@ -54,6 +54,9 @@ def fill(page, values: dict[str, str]) -> None:
 def test_bad_field_shows_the_api_error_next_to_it(page, jobs_api: httpx.Client) -> None:
     before = jobs_api.get("/api/jobs").json()["count"]
     page.goto(f"{jobs_api.base_url}/launch")
+    # the schema's bounds are shown under the field (TrainConfig's Field ranges)
+    rng = page.locator('.field[data-field="steps"] .field-range')
+    assert rng.inner_text() == "range > 0, ≤ 10000000000"
     page.fill("[name=steps]", "0")
     page.click("button[name=launch]")
     error = page.locator('.field[data-field="steps"] .field-error')
