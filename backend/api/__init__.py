@@ -1,6 +1,6 @@
 """The HTTP API under /api: one router per resource (backend/security.py guards them all)."""
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 
 from backend.api.routes import (
     artifacts,
@@ -17,8 +17,10 @@ from backend.api.routes import (
     tasks,
     viewers,
 )
+from backend.bounds import no_nul_in_query
 
-api_router = APIRouter(prefix="/api")
+# The token, Host and cross-site checks run before routing (backend/security.py).
+api_router = APIRouter(prefix="/api", dependencies=[Depends(no_nul_in_query)])
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (
     health,

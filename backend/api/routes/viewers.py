@@ -9,10 +9,12 @@ from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.bounds import IdPath
 from backend.deps import StoreDep
 from backend.errors import field_error
 from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
 from storage import Store
+from storage.limits import MAX_ID
 
 ROLLOUT_KIND = "rollout-states"  # trainer/viewer/rollout.py's ARTIFACT_KIND (torch-free here)
 
@@ -23,7 +25,7 @@ _manager_lock = threading.Lock()
 class ViewerCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    run_id: int = Field(ge=1)
+    run_id: int = Field(ge=1, le=MAX_ID)
     mode: Literal["replay", "live"] = "live"
     """replay: scrub a recorded rollout; live: run the policy with a target slider"""
     rollout: str | None = Field(None, min_length=1, max_length=500)
@@ -102,7 +104,7 @@ def list_viewers(viewers: ViewersDep) -> ViewersPublic:
 
 
 @router.delete("/{viewer_id}", status_code=status.HTTP_204_NO_CONTENT)
-def stop_viewer(viewer_id: int, viewers: ViewersDep) -> Response:
+def stop_viewer(viewer_id: IdPath, viewers: ViewersDep) -> Response:
     """Stop a viewer (SIGTERM, then SIGKILL after 5 s)."""
     if not viewers.stop(viewer_id):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"viewer {viewer_id} not found")

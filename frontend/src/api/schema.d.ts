@@ -557,6 +557,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/{run_id}/metrics/rewind": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Rewind Metrics
+         * @description Drop the run's points after a step, for a trainer resumed from its checkpoint there: it
+         *     logs those steps again, so each is stored once. Live streams get a `resync` event.
+         */
+        post: operations["rewind_metrics_api_runs__run_id__metrics_rewind_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/{run_id}/metrics/summary": {
         parameters: {
             query?: never;
@@ -849,7 +870,10 @@ export interface components {
         EventCreate: {
             /** Kind */
             kind: string;
-            /** Payload */
+            /**
+             * Payload
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             payload?: {
                 [key: string]: unknown;
             };
@@ -935,7 +959,10 @@ export interface components {
         };
         /** JobCreate */
         JobCreate: {
-            /** Config */
+            /**
+             * Config
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             config?: {
                 [key: string]: unknown;
             };
@@ -1039,6 +1066,16 @@ export interface components {
             /** Wall Time */
             wall_time?: number | null;
         };
+        /** MetricsRewind */
+        MetricsRewind: {
+            /** After Step */
+            after_step: number;
+        };
+        /** MetricsRewound */
+        MetricsRewound: {
+            /** Discarded */
+            discarded: number;
+        };
         /** MetricsWritten */
         MetricsWritten: {
             /** Written */
@@ -1055,7 +1092,10 @@ export interface components {
         };
         /** ParamsIn */
         ParamsIn: {
-            /** Params */
+            /**
+             * Params
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             params: {
                 [key: string]: unknown;
             };
@@ -1114,7 +1154,10 @@ export interface components {
         };
         /** RunCreate */
         RunCreate: {
-            /** Config */
+            /**
+             * Config
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             config?: {
                 [key: string]: unknown;
             };
@@ -1279,13 +1322,19 @@ export interface components {
         };
         /** SweepCreate */
         SweepCreate: {
-            /** Base */
+            /**
+             * Base
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             base?: {
                 [key: string]: unknown;
             };
             /** Experiment */
             experiment?: string | null;
-            /** Grid */
+            /**
+             * Grid
+             * @description JSON, at most 32 levels deep and 1048576 bytes
+             */
             grid?: {
                 [key: string]: unknown[];
             };
@@ -1527,8 +1576,11 @@ export interface operations {
             query?: {
                 /** @description comma-separated states */
                 state?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
+                /** @description a row id */
                 sweep_id?: number | null;
+                /** @description a row id */
                 run_id?: number | null;
                 limit?: number;
                 offset?: number;
@@ -1647,6 +1699,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1685,6 +1738,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1732,6 +1786,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1810,6 +1865,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 job_id: number;
             };
             cookie?: never;
@@ -1902,6 +1958,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 experiment_id: number;
             };
             cookie?: never;
@@ -1938,6 +1995,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -1976,6 +2034,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
                 path: string;
             };
@@ -2013,6 +2072,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -2114,6 +2174,7 @@ export interface operations {
                 tag?: string | null;
                 task?: string | null;
                 method?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
@@ -2213,6 +2274,7 @@ export interface operations {
                 tag?: string | null;
                 task?: string | null;
                 method?: string | null;
+                /** @description a row id */
                 experiment_id?: number | null;
                 /** @description text search in name, task, method, notes and params */
                 q?: string | null;
@@ -2259,6 +2321,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2297,6 +2360,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2340,6 +2404,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2391,6 +2456,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2429,6 +2495,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2478,7 +2545,9 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
+                /** @description a row id */
                 artifact_id: number;
             };
             cookie?: never;
@@ -2514,10 +2583,12 @@ export interface operations {
         parameters: {
             query?: {
                 kind?: string | null;
+                /** @description a row id */
                 after_id?: number | null;
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2556,6 +2627,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2605,6 +2677,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
                 path: string;
             };
@@ -2642,6 +2715,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2689,6 +2763,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2730,6 +2805,7 @@ export interface operations {
                 "idempotency-key"?: string | null;
             };
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2783,6 +2859,7 @@ export interface operations {
             };
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2814,11 +2891,62 @@ export interface operations {
             };
         };
     };
+    rewind_metrics_api_runs__run_id__metrics_rewind_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a row id */
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["MetricsRewind"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MetricsRewound"];
+                };
+            };
+            /** @description Host header not allowed */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description cross-site write refused */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     metric_summary_api_runs__run_id__metrics_summary_get: {
         parameters: {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2859,6 +2987,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2897,6 +3026,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -2946,6 +3076,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 run_id: number;
             };
             cookie?: never;
@@ -3124,6 +3255,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -3162,6 +3294,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 sweep_id: number;
             };
             cookie?: never;
@@ -3310,6 +3443,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description a row id */
                 viewer_id: number;
             };
             cookie?: never;
