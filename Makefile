@@ -8,8 +8,10 @@ NPM ?= npm
 run: setup frontend
 	$(UV) run anycost serve
 
+# One pytest worker per core (pytest-xdist): most tests wait on a subprocess (a server, a trainer,
+# Chromium) that uses one core, so two workers on this 2-core machine overlap those waits.
 test: setup frontend
-	$(UV) run pytest
+	$(UV) run pytest -n auto
 	@if [ -f frontend/package.json ]; then cd frontend && $(NPM) test --silent; fi
 
 setup:

@@ -248,14 +248,59 @@ def _reaches_server_as_valid(case, location, name: str | None, new_value: object
     return False
 
 
+def _sent_form_fields(response) -> dict[str, str] | None:  # noqa: ANN001
+    """The multipart form's text fields as the server received them (None: not a form)."""
+    import email
+    import email.policy
+
+    request = getattr(response, "request", None)
+    media = request.headers.get("Content-Type", "") if request is not None else ""
+    body = request.body if request is not None else None
+    if not media.startswith(FORM) or not isinstance(body, bytes):
+        return None
+    message = email.message_from_bytes(
+        f"Content-Type: {media}\r\n\r\n".encode() + body, policy=email.policy.HTTP
+    )
+    fields = {}
+    for part in message.iter_parts():
+        name = part.get_param("name", header="content-disposition")
+        if name is not None and part.get_filename() is None:
+            fields[str(name)] = part.get_payload(decode=True).decode(errors="replace")
+    return fields
+
+
+def _form_as_sent_is_valid(case, failure, response) -> bool:  # noqa: ANN001
+    """Whether every form field the failure names is valid as the server received it: absent
+    (and optional: an object value is serialised as fields of other names) or text the field
+    takes as it is."""
+    sent = _sent_form_fields(response)
+    named = re.findall(r"at /properties/(\w+)", getattr(failure, "message", "") or "")
+    if sent is None or not named:
+        return False
+    form = next((b for b in case.operation.body if b.media_type == FORM), None)
+    if form is None:
+        return False
+    required = set(form.validation_schema.get("required", []))
+    properties = form.validation_schema.get("properties", {})
+    for name in named:
+        if name not in sent:
+            if name in required:
+                return False
+        elif not _takes_any_text(properties.get(name, {})):
+            return False
+    return True
+
+
 def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
     """Keep every failure but an `accepted invalid data` one whose invalid values all reach the
-    server as valid text (see _reaches_server_as_valid)."""
+    server as valid text (see _reaches_server_as_valid and _form_as_sent_is_valid)."""
     from schemathesis.core.failures import AcceptedNegativeData
 
     meta = case.meta
     if not isinstance(failure, AcceptedNegativeData) or meta is None:
         return True
+    if _form_as_sent_is_valid(case, failure, response):
+        return False
     data = meta.phase.data
     negated = [(m.parameter_location, m.parameter, m.new_value) for m in data.mutations]
     if data.parameter is not None and not data.mutations:

@@ -73,3 +73,20 @@ def test_a_failure_is_reported_as_runnable_curl_lines() -> None:
     assert fuzz._curl_line(steps) == (
         "curl -X POST http://127.0.0.1:1/a && curl -X GET http://127.0.0.1:1/b"
     )
+
+
+def test_form_fields_are_judged_as_the_server_received_them() -> None:
+    """A multipart request's text fields are read back from the bytes sent: a field the fuzzer
+    gave an object value arrives as fields of other names, i.e. absent (valid when optional)."""
+    import requests
+
+    sent = requests.Request(
+        "POST",
+        "http://127.0.0.1:1/api/runs/1/artifacts",
+        data={"metadata": "{}", "\x06A": "x", "kind": ""},
+        files={"file": ("f.bin", b"\x00\x01")},
+    ).prepare()
+    response = type("Response", (), {"request": sent})()
+    assert fuzz._sent_form_fields(response) == {"metadata": "{}", "\x06A": "x", "kind": ""}
+    json_request = requests.Request("POST", "http://127.0.0.1:1/x", json={"a": 1}).prepare()
+    assert fuzz._sent_form_fields(type("Response", (), {"request": json_request})()) is None

@@ -81,7 +81,12 @@ def upload_artifact(
     store: StoreDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="the file's bytes")],
-    kind: Annotated[str, Form(min_length=1, max_length=max_length(models.Artifact.kind))] = "file",
+    # No min_length: an HTML form sends an empty field for "not given", which FastAPI reads as
+    # absent (the default); the schema says what the server does.
+    kind: Annotated[
+        str,
+        Form(max_length=max_length(models.Artifact.kind), description="empty or omitted: file"),
+    ] = "file",
     path: Annotated[
         str | None,
         Form(description="relative path in the run's directory; the file name if omitted"),

@@ -850,6 +850,7 @@ export interface components {
             file: string;
             /**
              * Kind
+             * @description empty or omitted: file
              * @default file
              */
             kind: string;
