@@ -27,9 +27,12 @@ ENV = {
     "ANYCOST_HEARTBEAT_INTERVAL": "1",
     "ANYCOST_CANCEL_GRACE": "20",
 }
-# small networks (tests/trainer/test_smoke.py FAST), few updates, a checkpoint every 50 steps
+# small networks (tests/trainer/test_smoke.py FAST), few updates, a checkpoint every 50 steps.
+# ~600 steps/s: 600 steps leave each kill (at most ~200 steps past the last stop) hundreds of
+# steps of margin, so the trainer is still mid-job when its server dies, however fast it runs.
+STEPS = 600
 JOB = tiny(
-    steps=200, learning_starts=50, log_every=25, checkpoint_every=50, eval_every=200,
+    steps=STEPS, learning_starts=50, log_every=25, checkpoint_every=50, eval_every=STEPS,
     updates_per_step=0.25, policy_hidden=[32, 32], critic_hidden=[32, 32], seq_len=3,
     eval_max_steps=30,
 )  # fmt: skip
@@ -42,10 +45,12 @@ def _kill_server_mid_job(server, job_id: int, at_step: int) -> int:  # noqa: ANN
     server.process.wait(10)
     server.stop()
     wait_for(lambda: not pid_alive(running["pid"]), 40, "the orphaned trainer to exit")
-    log = (server.data_dir / "runs" / str(running["run_id"]) / "logs").glob("*.log")
-    text = "\n".join(p.read_text() for p in log)
-    assert f"attempt {running['attempts']}" in text
-    return int(text.rsplit("stopping (SIGTERM): writing a checkpoint at step ", 1)[1].split()[0])
+    # this attempt's own log: the directory holds every attempt's, in no particular order
+    logs = server.data_dir / "runs" / str(running["run_id"]) / "logs"
+    text = (logs / f"job-{job_id}-attempt-{running['attempts']}.log").read_text()
+    marker = "stopping (SIGTERM): writing a checkpoint at step "
+    assert marker in text, f"the trainer did not stop mid-job:\n{text}"
+    return int(text.rsplit(marker, 1)[1].split()[0])
 
 
 def test_job_resumes_from_its_checkpoint_after_two_server_sigkills(tmp_path: Path) -> None:
@@ -70,15 +75,17 @@ def test_job_resumes_from_its_checkpoint_after_two_server_sigkills(tmp_path: Pat
         for n, stop in ((2, first_stop), (3, second_stop)):  # continued from the checkpoint
             assert f"resumed from checkpoints/step_{stop}.pt at step {stop}" in text[n]
         text = text[3]
-        assert "succeeded at step 200" in text
+        assert f"succeeded at step {STEPS}" in text
         series = c.get(
             f"/api/runs/{done['run_id']}/metrics", params={"max_points": 1_000_000}
         ).json()["series"]
         twice = {k: len(s["step"]) - len(set(s["step"])) for k, s in series.items()}
         assert not any(twice.values()), twice  # no (key, step) stored twice
-        logged = sorted({*range(25, 201, 25), first_stop, second_stop})  # + the stops' own lines
+        logged = sorted(
+            {*range(25, STEPS + 1, 25), first_stop, second_stop}
+        )  # + the stops' own lines
         assert series["env/steps_per_s"]["step"] == logged  # and none lost
-        assert series["eval/sampled/reward_full"]["step"] == [200]
+        assert series["eval/sampled/reward_full"]["step"] == [STEPS]
         summary = run["summary"]
         assert all(summary[k]["count"] == len(s["step"]) for k, s in series.items())
     finally:
