@@ -271,8 +271,8 @@ def _sent_form_fields(response) -> dict[str, str] | None:  # noqa: ANN001
 
 def _form_as_sent_is_valid(case, failure, response) -> bool:  # noqa: ANN001
     """Whether every form field the failure names is valid as the server received it: absent
-    (and optional: an object value is serialised as fields of other names) or text the field
-    takes as it is."""
+    or empty (and optional: an object value is serialised as fields of other names, and an empty
+    field is "not given" in a form, as FastAPI reads it) or text the field takes as it is."""
     sent = _sent_form_fields(response)
     named = re.findall(r"at /properties/(\w+)", getattr(failure, "message", "") or "")
     if sent is None or not named:
@@ -283,7 +283,7 @@ def _form_as_sent_is_valid(case, failure, response) -> bool:  # noqa: ANN001
     required = set(form.validation_schema.get("required", []))
     properties = form.validation_schema.get("properties", {})
     for name in named:
-        if name not in sent:
+        if name not in sent or sent[name] == "":
             if name in required:
                 return False
         elif not _takes_any_text(properties.get(name, {})):
