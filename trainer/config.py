@@ -226,6 +226,13 @@ class TrainConfig(BaseModel):
     cost_loss_weight: float = Field(1.0, gt=0, le=1e6)
     """weight of the cost heads' squared error in the critic loss (cartpole: 1e-2, because its
     Q_c in N reaches ~1000 against Q_r ≤ 100 and its error otherwise drives the shared torso)"""
+    cost_scale: float = Field(1.0, gt=0, le=1e6)
+    """the cost heads learn Q_c / cost_scale (targets of order one, as Q_r's) and their output is
+    scaled back, so every reader of the critic sees Q_c in the cost's units; the cost loss is the
+    error of the scaled heads (times cost_loss_weight)"""
+    lambda_antiwindup: bool = False
+    """add ½(λ'_raw − clip(λ'_raw))² to the λ' loss: the raw output is pulled back into
+    [λ'_min, λ'_max] instead of drifting past the clamp through shared weights (issue 14)"""
     replay_size: int = Field(1_000_000, gt=0, le=MAX_REPLAY)
     """replay capacity in transitions"""
     learning_starts: int = Field(1_000, ge=0, le=MAX_STEPS)

@@ -15,9 +15,11 @@ import numpy as np
 
 from trainer.actor import ActingPolicy
 from trainer.config import TrainConfig
+from trainer.diagnostics import penalty_gap
 from trainer.tasks import TaskEnv
 
 if TYPE_CHECKING:
+    from trainer.diagnostics import CriticProbe
     from trainer.recording.rollout import EpisodeRecorder
 
 PROTOCOLS = {"sampled": True, "mean": False}
@@ -31,16 +33,21 @@ def run_episode(
     target: float | None = None,
     max_steps: int | None = None,
     observer: EpisodeRecorder | None = None,
+    probe: CriticProbe | None = None,
 ) -> dict[str, float]:
     """One episode; per-step averages over the full episode and over its last half.
 
-    An ``observer`` (trainer.recording) sees the state after the reset and after every step.
+    An ``observer`` (trainer.recording) sees the state after the reset and after every step; a
+    ``probe`` (trainer.diagnostics) every state, action and what followed.
     """
     step = env.reset()
     if target is not None:
         env.set_goal(target)
+        step.goal = env.goal
     if observer is not None:
         observer.start(env, step)
+    if probe is not None:
+        probe.start(step)
     rewards, penalties, overshoot = [], [], []
     skip = math.ceil(0.1 / env.spec.control_timestep - 1e-9)  # first 100 ms left out
     while not step.last and (max_steps is None or len(rewards) < max_steps):
@@ -49,10 +56,14 @@ def run_episode(
         step = env.step(env_action)
         if observer is not None:
             observer.record(env, action, env_action, step)
+        if probe is not None:
+            probe.record(action, step)
         rewards.append(step.info.get("task_reward", step.reward))
         penalties.append(float(step.costs.sum()))
         if env.spec.velocity_task and len(rewards) > skip:
             overshoot.append(step.info["velocity"] - step.info["target"])
+    if probe is not None:
+        probe.finish()
     half = len(rewards) // 2
     out = {
         "reward_full": float(np.mean(rewards)),
@@ -82,10 +93,12 @@ def evaluate(
     policy: ActingPolicy,
     cfg: TrainConfig,
     observer: EpisodeRecorder | None = None,
+    probe: CriticProbe | None = None,
 ) -> dict[str, float]:
     """``cfg.eval_episodes`` episodes per protocol (and per target); namespaced ``eval/`` keys.
 
-    ``observer`` records the first episode of the paper's protocol (sampled actions).
+    ``observer`` records the first episode of the paper's protocol (sampled actions); ``probe``
+    sees all of that protocol's episodes and adds its ``diag/`` metrics.
     """
     metrics: dict[str, float] = {}
     targets = eval_targets(cfg)
@@ -94,7 +107,10 @@ def evaluate(
         for z in targets:
             runs = []
             for _ in range(cfg.eval_episodes):
-                runs.append(run_episode(env, policy, sample, z, cfg.eval_max_steps, observer))
+                scored = probe if sample else None
+                runs.append(
+                    run_episode(env, policy, sample, z, cfg.eval_max_steps, observer, scored)
+                )
                 observer = None  # only the first episode is recorded
             avg = _average(runs)
             per_target.append(avg)
@@ -104,4 +120,7 @@ def evaluate(
     # Headline numbers: the paper's protocol (sampled actions), full episode.
     metrics["eval/reward"] = metrics["eval/sampled/reward_full"]
     metrics["eval/penalty"] = metrics["eval/sampled/penalty_full"]
+    metrics.update(penalty_gap(metrics))
+    if probe is not None:
+        metrics.update(probe.metrics())
     return metrics

@@ -67,7 +67,8 @@ class Learner:
             in_size, action_size, cfg.policy_hidden, cfg.init_std, cfg.max_std
         ).to(device)
         self.critic = Critic(
-            in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda
+            in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda,
+            cfg.cost_scale,
         ).to(device)
         self.target_policy = copy.deepcopy(self.policy).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
@@ -88,7 +89,9 @@ class Learner:
         self._critic_params = list(self.critic.parameters())
         self._policy_params = list(self.policy.parameters())
         self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
-        self._head_weights = torch.tensor([1.0] + [cfg.cost_loss_weight] * n_costs, device=device)
+        # The cost heads' error is taken on their scaled outputs (Q_c / cost_scale): weight /s².
+        cost_weight = cfg.cost_loss_weight / cfg.cost_scale**2
+        self._head_weights = torch.tensor([1.0] + [cost_weight] * n_costs, device=device)
         self.compiled: CompiledLosses | None = None
         if compile_update:
             self.compiled = CompiledLosses(self._losses, on_compile_fail)
@@ -132,7 +135,9 @@ class Learner:
         lam, kl_mean, kl_cov = aux["lam"], aux["kl_mean"], aux["kl_cov"]
         q, targets, std, mean = aux["q"], aux["targets"], aux["std"], aux["mean"]
         if lam is not None:
-            metrics.update(self._lambda_metrics(lam, aux["margin"], aux["loss_lam"]))
+            metrics.update(
+                self._lambda_metrics(lam, aux["lam_raw"], aux["margin"], aux["loss_lam"])
+            )
         metrics.update(
             {
                 "critic/loss": aux["loss_q"].item(),
@@ -196,13 +201,14 @@ class Learner:
         feat = self.critic.state_features(x)
         q = self.critic.q_from_features(feat, b["action"])
         loss_q = losses.critic_loss(q, targets, self._head_weights)
-        lam = loss_lam = None
+        lam = lam_raw = loss_lam = None
         loss_critic = loss_q
         if method.uses_lambda:
             assert v_bar is not None
             lam_raw = self.critic.lambda_raw(x, feat)
             loss_lam, lam = losses.lambda_loss(  # Eq. 8, Q_r = E_π Q_r(s, ·) stopped
-                lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max
+                lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max,
+                cfg.lambda_antiwindup,
             )
             loss_critic = loss_q + cfg.beta * loss_lam
 
@@ -230,7 +236,7 @@ class Learner:
 
         # What the dual steps and the metrics read, detached: nothing flows back through them.
         aux = dict(
-            lam=lam, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
+            lam=lam, lam_raw=lam_raw, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
             loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
             kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy, std=std,
             mean=mean, alpha_mean=alpha_mean, alpha_cov=alpha_cov,
@@ -253,7 +259,7 @@ class Learner:
         losses.kl_dual_step(self.log_alpha_cov, kl_cov, cfg.epsilon_cov, cfg.dual_lr)
 
     def _lambda_metrics(
-        self, lam: torch.Tensor, margin: torch.Tensor, loss: torch.Tensor
+        self, lam: torch.Tensor, raw: torch.Tensor, margin: torch.Tensor, loss: torch.Tensor
     ) -> dict[str, float]:
         lam_exp = lam.exp()
         return {
@@ -264,6 +270,7 @@ class Learner:
             "lagrange/lambda_max": lam_exp.max().item(),
             "lagrange/frac_at_max": (lam >= self.lam_max - 1e-4).float().mean().item(),
             "lagrange/frac_at_min": (lam <= self.lam_min + 1e-4).float().mean().item(),
+            "lagrange/raw_max": raw.max().item(),  # past λ'_max: wind-up
             "lagrange/margin_mean": margin.mean().item(),  # Q_r − V̄_r
             "lagrange/satisfied_frac": (margin >= 0).float().mean().item(),
             "lagrange/loss": loss.item(),

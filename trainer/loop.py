@@ -22,6 +22,7 @@ import torch
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
 from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
+from trainer.diagnostics import CriticProbe
 from trainer.evaluate import evaluate
 from trainer.learner import METRICS_EVERY, Learner, wants_compile
 from trainer.methods import get_method
@@ -95,6 +96,7 @@ class Trainer:
         self._means = _Mean()
         self._episodes: list[dict[str, float]] = []
         self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
+        self.probe = CriticProbe(self.learner, self.method, cfg)  # diag/ metrics per evaluation
 
     # --- public -------------------------------------------------------------------------------
     def resume(self) -> bool:
@@ -281,7 +283,7 @@ class Trainer:
     def _evaluate(self) -> None:
         self.eval_policy.load(self.learner.policy_weights())
         observer = self.recorder.observer() if self.recorder else None
-        metrics = evaluate(self.eval_env, self.eval_policy, self.cfg, observer)
+        metrics = evaluate(self.eval_env, self.eval_policy, self.cfg, observer, self.probe)
         self.last_eval, self.last_eval_step = metrics, self.env_steps
         self.tracker.log_metrics(metrics, step=self.env_steps)
         if self.recorder:

@@ -63,6 +63,7 @@ def lambda_loss(
     v_bar: torch.Tensor | float,
     lam_min: float,
     lam_max: float,
+    antiwindup: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Loss whose gradient descent step is Eq. 8's update of λ', and the clamped λ'.
 
@@ -71,13 +72,21 @@ def lambda_loss(
     gradient per state is σ(λ')·(Q_r − V̄_r): λ' rises while the bound is violated and falls once it
     holds. The clamp to [λ'_min, λ'_max] is a projection: gradients that would push a value already
     at a bound further out are dropped, the others pass (a sigmoid bound would saturate instead).
+
+    The projection only stops a state's own outward gradient: through the weights it shares with
+    other states the raw output can still drift past a bound (13 → 27 in 20k updates on cartpole)
+    and then needs many updates to come back once the margin changes sign. ``antiwindup`` adds
+    ½(λ'_raw − clip(λ'_raw))², whose gradient pulls a raw value that left the box back to it.
     """
     lam = lam_raw.clamp(lam_min, lam_max)
     grad = torch.sigmoid(lam.detach()) * (q_r_mean.detach() - v_bar)
     # Descent moves λ' by −grad: at the top, grad < 0 pushes out; at the bottom, grad > 0 does.
     blocked = ((lam_raw >= lam_max) & (grad < 0)) | ((lam_raw <= lam_min) & (grad > 0))
     grad = torch.where(blocked, torch.zeros_like(grad), grad)
-    return (lam_raw * grad.detach()).mean(), lam.detach()
+    loss = (lam_raw * grad.detach()).mean()
+    if antiwindup:
+        loss = loss + 0.5 * (lam_raw - lam.detach()).pow(2).mean()
+    return loss, lam.detach()
 
 
 # --- sampling -------------------------------------------------------------------------------

@@ -98,9 +98,15 @@ class Critic(nn.Module):
         n_costs: int,
         lambda_init: float,
         global_lambda: bool = False,
+        cost_scale: float = 1.0,
     ) -> None:
         super().__init__()
         h0 = hidden[0]
+        # Q heads output Q_r and Q_c / cost_scale; the scale is applied here so that every caller
+        # reads Q_c in the cost's units. Not persistent: it comes from the config, and
+        # checkpoints written before it existed still load.
+        scale = torch.tensor([1.0] + [float(cost_scale)] * n_costs)
+        self.register_buffer("head_scale", scale, persistent=False)
         self.state_in = nn.Linear(in_size, h0)  # φ, state part
         self.action_in = nn.Linear(action_size, h0, bias=False)  # φ, action part
         self.q_norm = nn.LayerNorm(h0)
@@ -137,7 +143,7 @@ class Critic(nn.Module):
         else:
             h = self.action_in(a).add_(feat)
         h = tanh(self.q_norm(h))
-        return self.q_heads(self.q_torso(h))
+        return self.q_heads(self.q_torso(h)) * self.head_scale
 
     def q(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.q_from_features(self.state_features(x), action)

@@ -47,7 +47,7 @@ class ViewerPolicy:
         self.lam_min, self.lam_max = lambda_bounds(self.cfg.lambda_epsilon, self.cfg.lambda_min)
         self.critic = Critic(
             env.obs_size + env.goal_size, env.action_size, self.cfg.critic_hidden,
-            env.n_costs, self.lam_max, self.method.global_lambda,
+            env.n_costs, self.lam_max, self.method.global_lambda, self.cfg.cost_scale,
         )  # fmt: skip
         self.critic.load_state_dict(learner["critic"])
         self.critic.eval().requires_grad_(False)

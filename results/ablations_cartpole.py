@@ -1,0 +1,87 @@
+"""Ablations on cartpole swing-up (issue 14): each candidate fix against the current preset.
+
+    uv run python results/ablations_cartpole.py --variants baseline eps_mean_1e-2 [--steps 100000]
+    uv run python results/ablations_cartpole.py --report   # tabulate what has run so far
+
+Every run is the constrained method at the paper's bound r̄ = 0.9 (Table I's column), one seed to
+screen (``--seeds 2`` to confirm). A variant is a set of trainer options on top of the preset
+(VARIANTS below). Runs checkpoint and resume like the Table I script (results/runs.py); the report
+reads each run's evaluations, including the diagnostics the trainer logs at every evaluation
+(``diag/…``: critic bias against the rollout's Monte-Carlo return, λ' at its upper clamp in states
+that meet the bound, σ there, the sampled-minus-mean penalty gap), and writes
+results/ablations_cartpole.json and .md with the command and the wall time of each run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from runs import RunBook, RunSpec
+
+HERE = Path(__file__).resolve().parent
+EXPERIMENT = "ablations-cartpole"
+
+VARIANTS: dict[str, tuple[str, list[str]]] = {
+    "baseline": ("the cartpole preset as it was when the issue was filed", []),
+    "eps_mean_1e-2": ("ε_μ back at Table IV's 1e-2 (collapse: mean KL above its bound)",
+                      ["--epsilon-mean", "0.01"]),
+    "eps_cov_1e-4": ("ε_Σ 1e-4: σ may fall 3.2× faster per target period",
+                     ["--epsilon-cov", "0.0001"]),
+    "retrace_seq8_replay100k": ("Retrace on, sequences of 8, replay of 100k transitions",
+                                ["--retrace", "--seq-len", "8", "--replay-size", "100000"]),
+    "replay100k": ("replay sized to the run: 100k transitions (stale data evicted)",
+                   ["--replay-size", "100000"]),
+    "cost_weight_1": ("cost head's squared error at weight 1 instead of 1e-2",
+                      ["--cost-loss-weight", "1.0"]),
+    "cost_scale_10": ("cost heads learn Q_c/10 (targets of Q_r's size) at weight 1",
+                      ["--cost-scale", "10", "--cost-loss-weight", "1.0"]),
+    "antiwindup": ("λ' raw output pulled back into its clamp", ["--lambda-antiwindup"]),
+}  # fmt: skip
+"""name → (what it tests, trainer options on top of the preset)"""
+
+
+def specs(variants: list[str], steps: int, seeds: int, eval_every: int) -> list[RunSpec]:
+    out = []
+    for seed in range(seeds):
+        for name in variants:
+            args = [
+                "--task", "cartpole-swingup", "--method", "constrained", "--bound", "0.9",
+                "--steps", str(steps), "--seed", str(seed), "--eval-every", str(eval_every),
+                "--eval-episodes", "5", "--checkpoint-every", "10000",
+                "--experiment", EXPERIMENT, *VARIANTS[name][1],
+            ]  # fmt: skip
+            out.append(RunSpec(f"{name}/seed{seed}", args, steps, {"variant": name, "seed": seed}))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    ap.add_argument("--steps", type=int, default=100_000)
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--parallel", type=int, default=2)
+    ap.add_argument("--eval-every", type=int, default=10_000)
+    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/ablations"))
+    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+    a = ap.parse_args()
+    if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0 or a.eval_every <= 0:
+        print("error: --steps, --seeds, --parallel and --eval-every must be > 0", file=sys.stderr)
+        sys.exit(2)
+    book = RunBook(a.data_dir, EXPERIMENT)
+    todo = specs(a.variants, a.steps, a.seeds, a.eval_every)
+    command = "uv run python results/ablations_cartpole.py " + shlex.join(sys.argv[1:])
+    start = time.time()
+    if not a.report:
+        book.run_all(todo, a.parallel)
+    from ablation_report import write_report  # the tabulation, in its own file
+
+    write_report(book, HERE, command, time.time() - start)
+
+
+if __name__ == "__main__":
+    main()
