@@ -15,7 +15,6 @@ results/ablations_cartpole.json and .md with the command and the wall time of ea
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -43,6 +42,9 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "antiwindup": ("λ' raw output pulled back into its clamp", ["--lambda-antiwindup"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
+
+READINGS: list[str] = []
+"""What the measurements say, written after reading the tables (each figure from them)."""
 
 
 def specs(variants: list[str], steps: int, seeds: int, eval_every: int) -> list[RunSpec]:
@@ -80,7 +82,7 @@ def main() -> None:
         book.run_all(todo, a.parallel)
     from ablation_report import write_report  # the tabulation, in its own file
 
-    write_report(book, HERE, command, time.time() - start)
+    write_report(book, HERE, command, time.time() - start, VARIANTS, READINGS)
 
 
 if __name__ == "__main__":

@@ -67,7 +67,12 @@ class Learner:
             in_size, action_size, cfg.policy_hidden, cfg.init_std, cfg.max_std
         ).to(device)
         self.critic = Critic(
-            in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda,
+            in_size,
+            action_size,
+            cfg.critic_hidden,
+            n_costs,
+            self.lam_max,
+            method.global_lambda,
             cfg.cost_scale,
         ).to(device)
         self.target_policy = copy.deepcopy(self.policy).requires_grad_(False)
@@ -207,7 +212,11 @@ class Learner:
             assert v_bar is not None
             lam_raw = self.critic.lambda_raw(x, feat)
             loss_lam, lam = losses.lambda_loss(  # Eq. 8, Q_r = E_π Q_r(s, ·) stopped
-                lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max,
+                lam_raw,
+                v_ext[:-1, ..., 0],
+                v_bar,
+                self.lam_min,
+                self.lam_max,
                 cfg.lambda_antiwindup,
             )
             loss_critic = loss_q + cfg.beta * loss_lam
