@@ -31,8 +31,9 @@ describe("chartColumns", () => {
 
 describe("groupKeys", () => {
   it("puts eval first with the headline keys on top, then the other prefixes", () => {
-    const g = groupKeys(["train/loss", "eval/penalty", "eval/sampled/reward_full", "lagrange/lambda", "eval/reward", "misc"]);
-    expect(g.map((x) => x.group)).toEqual(["eval", "eval/sampled", "lagrange", "train", "other"]);
+    const g = groupKeys(["train/loss", "diag/q_r_bias", "eval/penalty", "eval/sampled/reward_full", "lagrange/lambda", "eval/reward", "misc"]);
+    // the diagnostics (critic bias, λ' at its clamp) right after the multiplier they explain
+    expect(g.map((x) => x.group)).toEqual(["eval", "eval/sampled", "lagrange", "diag", "train", "other"]);
     expect(g[0].keys).toEqual(["eval/reward", "eval/penalty"]);
   });
   it("knows which charts get the bound", () => {

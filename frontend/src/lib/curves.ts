@@ -88,7 +88,7 @@ export function chartColumns(
   return cols;
 }
 
-const PREFIX_ORDER = ["eval", "lagrange", "critic", "mpo", "policy", "train", "env", "learner"];
+const PREFIX_ORDER = ["eval", "lagrange", "diag", "critic", "mpo", "policy", "train", "env", "learner"];
 const HEADLINE_FIRST = ["eval/reward", "eval/penalty", "eval/overshoot"];
 
 /** The section a key's chart goes in: everything before its last "/" ("other" when none). */
