@@ -13,6 +13,8 @@ import random
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -95,6 +97,9 @@ class Trainer:
         self.last_eval_step: int | None = None  # env step of the last evaluation
         self._means = _Mean()
         self._episodes: list[dict[str, float]] = []
+        # Where the wall time goes (seconds in this process, logged as time/<part>_s): acting in
+        # the env, learner updates, evaluations, checkpoints, logging.
+        self.clock = dict.fromkeys(("act", "learn", "eval", "checkpoint", "log"), 0.0)
         self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
         self.probe = CriticProbe(self.learner, self.method, cfg)  # diag/ metrics per evaluation
 
@@ -194,7 +199,8 @@ class Trainer:
     # --- acting and learning ------------------------------------------------------------------
     def _collect_inprocess(self) -> None:
         assert self.actor is not None
-        tr, finished = self.actor.collect(1)
+        with self._timed("act"):
+            tr, finished = self.actor.collect(1)
         self._add(0, tr, finished)
         if self._update() and self.learner.updates % self.cfg.weight_sync_every == 0:
             self.actor.policy.load(self.learner.policy_weights())
@@ -230,12 +236,21 @@ class Trainer:
         logged value is their mean over the interval, as before, from a sample of its updates.
         """
         owed = self._owed_updates()
-        for _ in range(owed):
-            want = self._means.n == 0 or (self.learner.updates + 1) % METRICS_EVERY == 0
-            metrics = self.learner.step(with_metrics=want)
-            if want:
-                self._means.add(metrics)
+        with self._timed("learn"):
+            for _ in range(owed):
+                want = self._means.n == 0 or (self.learner.updates + 1) % METRICS_EVERY == 0
+                metrics = self.learner.step(with_metrics=want)
+                if want:
+                    self._means.add(metrics)
         return owed > 0
+
+    @contextmanager
+    def _timed(self, part: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.clock[part] += time.perf_counter() - start
 
     # --- logging, evaluation, checkpoints -----------------------------------------------------
     def _after(self, every: int) -> int:
@@ -248,7 +263,8 @@ class Trainer:
             ("ckpt", self.cfg.checkpoint_every, self.checkpoint),
         ):
             if self.env_steps >= self._next[key]:
-                action()
+                with self._timed({"ckpt": "checkpoint"}.get(key, key)):
+                    action()
                 self._next[key] = self._after(every)
 
     def _log_interval(self) -> None:
@@ -258,6 +274,7 @@ class Trainer:
         metrics = self._means.pop()
         metrics.update({"env/steps_per_s": sps, "learner/updates_per_s": ups})
         metrics["env/replay_size"] = float(len(self.replay))
+        metrics.update({f"time/{part}_s": seconds for part, seconds in self.clock.items()})
         if self._episodes:
             for k in self._episodes[0]:
                 metrics[k] = float(np.mean([e[k] for e in self._episodes]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import sqlite3
+import time
 
 import numpy as np
 import pytest
@@ -96,17 +97,26 @@ def test_states_that_miss_the_bound_by_their_return_are_not_counted_as_meeting()
     assert m["diag/lambda_at_max_meeting"] == 0.0
 
 
-def test_every_evaluation_of_a_run_logs_the_diagnostics(tmp_path):
+def test_every_evaluation_of_a_run_logs_the_diagnostics_and_where_the_time_went(tmp_path):
     cfg = TrainConfig(task="cartpole-swingup", method="constrained", steps=400, learning_starts=200,
                       eval_every=200, eval_episodes=1, log_every=200, **SMALL)  # fmt: skip
     tracker = Tracker.from_uri(f"sqlite:///{tmp_path / 'anycost.db'}", data_dir=tmp_path)
     tracker.start_run(config=cfg.model_dump(mode="json"), task=cfg.task, method=cfg.method)
+    start = time.perf_counter()
     assert Trainer(cfg, tracker, out=io.StringIO()).run() == "succeeded"
+    wall = time.perf_counter() - start
     tracker.close()
     with sqlite3.connect(tmp_path / "anycost.db") as db:
         rows = db.execute(
             "SELECT key, count FROM latest_metrics WHERE key LIKE 'diag/%'"
         ).fetchall()
+        clock = dict(
+            db.execute("SELECT key, value FROM latest_metrics WHERE key LIKE 'time/%'").fetchall()
+        )
+    # Where the time went: every part measured, together no more than the run took.
+    assert {"time/act_s", "time/learn_s", "time/eval_s", "time/checkpoint_s"} <= clock.keys()
+    assert clock["time/learn_s"] > 0 and clock["time/eval_s"] > 0
+    assert sum(clock.values()) <= wall
     counts = dict(rows)
     for key in ("diag/q_r_bias", "diag/q_c_bias", "diag/lambda_at_max", "diag/std_mean",
                 "diag/penalty_gap_full", "diag/penalty_gap_last_half"):  # fmt: skip
