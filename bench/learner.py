@@ -14,7 +14,8 @@ Our updates are timed as the training loop runs them (metrics on every 10th upda
 losses compiled by torch.compile as long runs do (``--compile off``: eager; the compile itself
 happens in the warm-up, before any timing).
 
-SB3 is installed by the bench into bench/.peers/sb3-venv (python -m venv + pip). Its SAC trains
+SB3 is installed by the bench into bench/.peers/sb3-venv (python -m venv + pip; torch, dm_control
+and mujoco at our uv.lock's versions, for bench/sample_efficiency.py too). Its SAC trains
 on a replay of random transitions with cartpole's observation and action sizes: a gradient
 update's cost depends on those sizes, the batch and the networks, not on the physics. The
 acting loop is Actor.collect + replay insert (policy forward, env step with task reward, original
@@ -31,6 +32,7 @@ import json
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,15 +69,28 @@ for line in sys.stdin:  # one timed slice per request, so the bench can interlea
 """
 
 
+def locked_version(name: str) -> str:
+    """The version of ``name`` in our uv.lock (without a local tag such as ``+cpu``)."""
+    lock = tomllib.loads((ROOT / "uv.lock").read_text())
+    return next(p["version"] for p in lock["package"] if p["name"] == name).split("+")[0]
+
+
+SB3_PINNED = ("torch", "dm-control", "mujoco")
+"""Installed into the SB3 venv at our uv.lock's versions: the same torch kernels and the same
+physics (bench/sample_efficiency.py steps the real cartpole there) on both sides."""
+
+
 def ensure_sb3() -> Path:
-    """The venv's python, creating the venv and installing SB3 on first use."""
+    """The venv's python, creating the venv and installing SB3 (and dm_control) on first use."""
     python = VENV / "bin" / "python"
     if not python.exists():
         subprocess.run([sys.executable, "-m", "venv", str(VENV)], check=True)
-    check = subprocess.run([str(python), "-c", "import stable_baselines3"], capture_output=True)
+    imports = "import stable_baselines3, dm_control"
+    check = subprocess.run([str(python), "-c", imports], capture_output=True)
     if check.returncode != 0:
-        # torch==2.13.0 resolves to the machine's local CPU wheel (pip's find-links)
-        pip = [str(python), "-m", "pip", "install", "-q", "torch==2.13.0", "stable-baselines3"]
+        # torch resolves to the machine's local CPU wheel (pip's find-links)
+        pins = [f"{name}=={locked_version(name)}" for name in SB3_PINNED]
+        pip = [str(python), "-m", "pip", "install", "-q", *pins, "stable-baselines3"]
         subprocess.run(pip, check=True)
     return python
 
