@@ -1,16 +1,11 @@
 """The learner: one call of ``Learner.step()`` is one pass of Algorithm 1's update (lines 4–12).
 
-It reads top to bottom like the paper: sample sequences, Retrace targets from the target
-networks (Eq. 7), critic and λ' losses (Eq. 8), then MPO's E-step (Eq. 9) and decoupled M-step
-(Eqs. 10–12) on the method's action value (Q_λ' for the constrained methods).
-
-It computes exactly that update, arranged for speed on a CPU, where an update is a few hundred
-small tensor ops around one large one (the target critic on N sampled actions at every state):
-the target passes run without autograd, the critic's state part once per state, both E-steps
-in one call, one fit to their summed weights, one backward pass for all three losses, fused
-Adam, metrics only when asked for, and (``compile``) the losses through torch.compile.
-tests/trainer/test_learner.py checks it, compiled and not, against the plain form of the same
-update.
+The update is written out first, the plain way, one short function per step of the paper:
+sample sequences; the target networks' pass; Retrace targets (policy evaluation, Eq. 7) and the
+critic's loss; the λ' loss (Eq. 8); MPO's E-step (Eq. 9) and decoupled M-step (Eqs. 10–12) on
+the method's action value (Q_λ' for the constrained methods). ``Learner(plain=True)`` runs it.
+By default the learner runs the same update arranged for speed (trainer/fused_update.py), which
+tests/trainer/test_learner.py checks against this one, compiled and not.
 """
 
 from __future__ import annotations
@@ -18,21 +13,27 @@ from __future__ import annotations
 import copy
 import os
 import shutil
-import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
+from torch.distributions import Normal, kl_divergence
 
 from trainer import losses
 from trainer.config import COMPILE_AUTO_MIN_STEPS, TrainConfig
+from trainer.duals import MPODuals
+from trainer.fused_update import CompiledLosses, detached, fused_losses
 from trainer.methods import Method
 from trainer.networks import Critic, GaussianPolicy
 from trainer.replay import SequenceReplay, split_fields
 
 METRICS_EVERY = 10
 """the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
+
+UpdateLosses = tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor | None]]
+"""critic loss (Eqs. 7 + β·8), policy loss (Eqs. 10–12), temperature loss (Eq. 9's dual), and
+the detached values the KL duals and the metrics read (see ``plain_losses``)"""
 
 
 def wants_compile(cfg: TrainConfig) -> bool:
@@ -46,7 +47,156 @@ def wants_compile(cfg: TrainConfig) -> bool:
     return cfg.compile == "on"
 
 
+# --- Algorithm 1, the plain form --------------------------------------------------------------
+class TargetPass(NamedTuple):
+    """π_old and Q' at every state s_0..s_T of the batch, no gradient: policy evaluation
+    (Eq. 7) reads E_π Q', the E-step (Eq. 9) the sampled actions and their values."""
+
+    mean: torch.Tensor  # π_old's μ [T+1, B, A]
+    std: torch.Tensor  # π_old's σ [T+1, B, A]
+    actions: torch.Tensor  # N samples a ~ π_old(·|s) [N, T+1, B, A]
+    q: torch.Tensor  # Q'(s, a) of each, reward head first [N, T+1, B, 1 + K]
+
+
+def target_pass(L: Learner, x_ext: torch.Tensor) -> TargetPass:
+    with torch.no_grad():
+        mean, std = L.target_policy(x_ext)
+        actions = losses.gaussian_sample(mean, std, L.cfg.num_samples)
+        states = x_ext.expand(actions.shape[0], *x_ext.shape)
+        return TargetPass(mean, std, actions, L.target_critic.q(states, actions))
+
+
+def policy_evaluation_targets(
+    L: Learner, b: dict[str, torch.Tensor], x: torch.Tensor, old: TargetPass, r_bar
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Retrace targets Q^ret_t for every head, reward and costs (Eq. 7), and the traces c_t.
+
+    c_t = min(1, π_old(a_t|s_t) / b(a_t|s_t)) (times ``retrace_lambda``); with ``retrace`` off
+    every trace is 1, the uncorrected n-step return (see config).
+    """
+    cfg = L.cfg
+    with torch.no_grad():
+        log_pi = Normal(old.mean[:-1], old.std[:-1]).log_prob(b["action"]).sum(-1)
+        traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)
+        used = traces if cfg.retrace else torch.ones_like(traces)
+        reward = L.method.transform_reward(b["reward"], r_bar)
+        rewards = torch.cat([reward.unsqueeze(-1), b["costs"]], -1)  # heads: r, c_1..c_K
+        discounts = (cfg.gamma * b["discount"]).unsqueeze(-1).expand_as(rewards)
+        v_next = old.q[:, 1:].mean(0)  # E_π Q'(s_{t+1}, ·)
+        q_replayed = L.target_critic.q(x, b["action"])  # Q'(s_t, a_t)
+        targets = losses.retrace_targets(rewards, discounts, v_next, q_replayed, used[..., None])
+    return targets, traces
+
+
+def critic_loss(
+    L: Learner, x: torch.Tensor, b: dict[str, torch.Tensor], targets: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Σ_i L(ψ_i, φ) (Eq. 7): each head's squared error to its Retrace target, the cost heads'
+    weighted (``Learner.head_weights``); and Q(s_t, a_t)."""
+    q = L.critic.q(x, b["action"])
+    return losses.critic_loss(q, targets, L.head_weights), q
+
+
+def lambda_update(
+    L: Learner, x: torch.Tensor, q_r: torch.Tensor, v_bar: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """L(ψ_λ, φ) (Eq. 8), with gradient σ(λ')·(Q_r − V̄_r) on each λ'(s) and Q_r = E_π Q'_r(s, ·)
+    stopped, λ' projected into [λ'_min, λ'_max]; the loss and λ', clamped and raw."""
+    lam_raw = L.critic.lambda_raw(x)
+    cfg = L.cfg
+    loss, lam = losses.lambda_loss(lam_raw, q_r, v_bar, L.lam_min, L.lam_max, cfg.lambda_antiwindup)
+    return loss, lam, lam_raw
+
+
+def e_step(
+    L: Learner, q: torch.Tensor, actions: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The non-parametric policy q(a|s) ∝ π_old(a|s)·exp(Q/η) within KL ε of π_old (Eq. 9) as
+    weights on the N sampled actions [N, T·B], and MO-MPO's second E-step on the action-bound
+    penalty with its own η and ε; the sum of the two temperature duals."""
+    d = L.duals
+    weights, dual = losses.e_step(q, d.log_temperature, d.epsilon)
+    penalty = losses.action_penalty(actions)
+    weights_penalty, dual_penalty = losses.e_step(
+        penalty, d.log_temperature_penalty, d.epsilon_penalty
+    )
+    return weights, weights_penalty, dual + dual_penalty
+
+
+def m_step(
+    L: Learner,
+    x: torch.Tensor,
+    actions: torch.Tensor,
+    weights: tuple[torch.Tensor, ...],
+    mean_old: torch.Tensor,
+    std_old: torch.Tensor,
+) -> tuple[torch.Tensor, ...]:
+    """Weighted maximum likelihood of the sampled actions (Eq. 10), decoupled (Eq. 11): the mean
+    fitted with σ_old, σ with μ_old, to each E-step's weights, under C_μ ≤ ε_μ and C_Σ ≤ ε_Σ
+    (Eq. 12) as the penalties α_μ·C_μ + α_Σ·C_Σ. The loss, C_μ, C_Σ, and the policy's μ and σ."""
+    d = L.duals
+    mean, std = (t.flatten(0, 1) for t in L.policy(x))
+
+    def fit(w: torch.Tensor, m: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        return (w * Normal(m, s).log_prob(actions).sum(-1)).sum(0).mean()
+
+    total = sum(fit(w, mean, std_old) + fit(w, mean_old, std) for w in weights)
+    pi_old = Normal(mean_old, std_old)
+    kl_mean = kl_divergence(pi_old, Normal(mean, std_old)).sum(-1).mean()  # C_μ
+    kl_cov = kl_divergence(pi_old, Normal(mean_old, std)).sum(-1).mean()  # C_Σ
+    loss = -total + d.alpha_mean * kl_mean + d.alpha_cov * kl_cov
+    return loss, kl_mean, kl_cov, mean, std
+
+
+def plain_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
+    """Algorithm 1's lines 5–12 on one batch, step by step.
+
+    Besides the three losses it returns, detached, what the KL duals and the metrics read: λ'
+    (clamped and raw), the margin Q_r − V̄_r, the critic's and λ''s losses, Q(s_t, a_t), the
+    targets and traces, C_μ and C_Σ, the task E-step's weights, the policy's Q, μ and σ, α_μ
+    and α_Σ before their step, and the policy loss.
+    """
+    x, x_ext, r_bar, v_bar = L.inputs(b)
+    # Critic update (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
+    old = target_pass(L, x_ext)
+    targets, traces = policy_evaluation_targets(L, b, x, old, r_bar)  # Eq. 7
+    loss_q, q = critic_loss(L, x, b, targets)
+    v_r = old.q[:, :-1, ..., 0].mean(0)  # E_π Q'_r(s_t, ·)
+    lam = lam_raw = loss_lam = None
+    loss_critic = loss_q
+    if L.method.uses_lambda:
+        assert v_bar is not None
+        loss_lam, lam, lam_raw = lambda_update(L, x, v_r, v_bar)  # Eq. 8
+        loss_critic = loss_q + L.cfg.beta * loss_lam
+
+    # Policy update (lines 11–12): MPO on the method's action value (Q_λ', Eq. 5) at s_0..s_{T-1}.
+    q_old = old.q[:, :-1]
+    q_policy = L.method.policy_q(q_old[..., 0], q_old[..., 1:].sum(-1), v_bar, lam)
+    actions = old.actions[:, :-1].flatten(1, 2)  # [N, T·B, A]
+    weights, weights_penalty, loss_temperature = e_step(L, q_policy.flatten(1), actions)  # Eq. 9
+    mean_old, std_old = old.mean[:-1].flatten(0, 1), old.std[:-1].flatten(0, 1)
+    loss_policy, kl_mean, kl_cov, mean, std = m_step(  # Eqs. 10–12
+        L, x, actions, (weights, weights_penalty), mean_old, std_old
+    )
+    aux = dict(
+        lam=lam, lam_raw=lam_raw, margin=None if v_bar is None else v_r - v_bar,
+        loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
+        kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy, std=std,
+        mean=mean, alpha_mean=L.duals.alpha_mean, alpha_cov=L.duals.alpha_cov,
+        loss_policy=loss_policy,
+    )  # fmt: skip
+    return loss_critic, loss_policy, loss_temperature, detached(aux)
+
+
 class Learner:
+    """Networks, target networks, optimisers, the MPO duals and checkpoints around the update.
+
+    ``plain`` runs the plain form above and steps each optimiser after its own backward pass,
+    in Algorithm 1's order (the check that the fused form's single backward pass gives no loss
+    a gradient on another's parameters); ``compile_update`` puts the fused form through
+    torch.compile.
+    """
+
     def __init__(
         self,
         cfg: TrainConfig,
@@ -59,7 +209,10 @@ class Learner:
         device: torch.device,
         compile_update: bool = False,
         on_compile_fail: Callable[[str], None] | None = None,
+        plain: bool = False,
     ) -> None:
+        if plain and compile_update:
+            raise ValueError("the plain update is not compiled: plain and compile_update conflict")
         self.cfg, self.method, self.replay, self.device = cfg, method, replay, device
         self.lam_min, self.lam_max = losses.lambda_bounds(cfg.lambda_epsilon, cfg.lambda_min)
         in_size = obs_size + goal_size
@@ -69,39 +222,46 @@ class Learner:
         self.critic = Critic(
             in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda,
             cfg.cost_scale,
-        ).to(device)
+        ).to(device)  # fmt: skip
         self.target_policy = copy.deepcopy(self.policy).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
-        # Duals in log space. Starting at η ≈ 1, α_μ ≈ 1, α_Σ ≈ 10 (probe notes: Acme's e^10 kept
-        # the policy mean frozen for ~20k updates).
-        self.log_temperature = torch.zeros((), device=device, requires_grad=True)
-        self.log_temperature_penalty = torch.zeros((), device=device, requires_grad=True)
-        self.log_alpha_mean = torch.zeros((), device=device)
-        self.log_alpha_cov = torch.full((), 2.3, device=device)
+        self.duals = MPODuals(cfg).to(device)
         # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
         self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.policy_lr, fused=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, fused=True)
-        self.dual_opt = torch.optim.Adam(
-            [self.log_temperature, self.log_temperature_penalty], lr=cfg.dual_lr, fused=True
-        )
+        self.dual_opt = torch.optim.Adam(self.duals.parameters(), lr=cfg.dual_lr, fused=True)
         self.updates = 0
         self.has_goal = goal_size > 0
         self._critic_params = list(self.critic.parameters())
         self._policy_params = list(self.policy.parameters())
-        self._epsilons = torch.tensor([[cfg.epsilon], [cfg.epsilon_penalty]], device=device)
         # The cost heads' error is taken on their scaled outputs (Q_c / cost_scale): weight /s².
         cost_weight = cfg.cost_loss_weight / cfg.cost_scale**2
-        self._head_weights = torch.tensor([1.0] + [cost_weight] * n_costs, device=device)
+        self.head_weights = torch.tensor([1.0] + [cost_weight] * n_costs, device=device)
+        self.plain = plain
+        self._losses: Callable[..., UpdateLosses] = plain_losses if plain else fused_losses
         self.compiled: CompiledLosses | None = None
         if compile_update:
-            self.compiled = CompiledLosses(self._losses, on_compile_fail)
+            self.compiled = CompiledLosses(fused_losses, on_compile_fail)
             self._losses = self.compiled
 
-    # --- helpers ------------------------------------------------------------------------------
+    # --- the batch ----------------------------------------------------------------------------
     def _batch(self) -> dict[str, torch.Tensor]:
         """Sequences [T, B, ...] per field: one gather in the replay, one tensor, views of it."""
         rows = self.replay.sample_rows(self.cfg.batch_size, self.cfg.seq_len)
         return split_fields(torch.from_numpy(rows).to(self.device), self.replay.layout)
+
+    def inputs(self, b: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, Any, Any]:
+        """The networks' inputs at s_0..s_{T-1} and at s_0..s_T (with z when conditional), the
+        per-step bound r̄ and V̄_r = r̄/(1−γ) (both None for a method without a bound)."""
+        if self.has_goal:
+            x = torch.cat([b["obs"], b["goal"]], -1)
+            x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
+        else:
+            x, x_last = b["obs"], b["next_obs"][-1:]
+        x_ext = torch.cat([x, x_last], 0)  # next_obs[t] is obs[t+1] inside a sequence
+        r_bar = self._bound(b["goal"])
+        v_bar = None if r_bar is None else r_bar / (1.0 - self.cfg.gamma)
+        return x, x_ext, r_bar, v_bar
 
     def _bound(self, goal: torch.Tensor) -> torch.Tensor | None:
         """Per-step bound r̄ for every state: the goal z when conditional, else the fixed one."""
@@ -119,25 +279,43 @@ class Learner:
         ``with_metrics`` (the loop asks only on updates whose metrics it logs: computing them
         costs dozens of small ops per update)."""
         b = self._batch()  # line 4: sample sequences [T, B, ...]
-        loss_critic, loss_policy, loss_temp, aux = self._losses(b)
-        cfg = self.cfg
-        for opt in (self.critic_opt, self.policy_opt, self.dual_opt):
-            opt.zero_grad(set_to_none=True)
-        torch.autograd.backward([loss_critic, loss_policy, loss_temp])
-        self._apply(aux["kl_mean"], aux["kl_cov"])
-
+        loss_critic, loss_policy, loss_temperature, aux = self._losses(self, b)  # lines 5–12
+        self._optimise(loss_critic, loss_policy, loss_temperature)
+        self.duals.kl_step_(aux["kl_mean"], aux["kl_cov"])
         self.updates += 1
-        if self.updates % cfg.target_update_period == 0:
+        if self.updates % self.cfg.target_update_period == 0:
             self.update_targets()
-        if not with_metrics:
-            return {}
+        return self._metrics(aux) if with_metrics else {}
+
+    def _optimise(
+        self, loss_critic: torch.Tensor, loss_policy: torch.Tensor, loss_temperature: torch.Tensor
+    ) -> None:
+        """Gradient steps on the critic (line 10), the policy (line 12) and the temperatures,
+        gradients clipped; then the temperatures projected into their bounds."""
+        steps = (
+            (loss_critic, self.critic_opt, self._critic_params),
+            (loss_policy, self.policy_opt, self._policy_params),
+            (loss_temperature, self.dual_opt, None),
+        )
+        for _, opt, _ in steps:
+            opt.zero_grad(set_to_none=True)
+        if not self.plain:  # one backward pass: the three losses share no parameters
+            torch.autograd.backward([loss for loss, _, _ in steps])
+        for loss, opt, params in steps:
+            if self.plain:  # each loss's backward after the step before it
+                loss.backward()
+            if params is not None:
+                torch.nn.utils.clip_grad_norm_(params, self.cfg.grad_clip)
+            opt.step()
+        self.duals.project_temperatures_()
+
+    def _metrics(self, aux: dict[str, Any]) -> dict[str, float]:
         metrics: dict[str, float] = {}
-        lam, kl_mean, kl_cov = aux["lam"], aux["kl_mean"], aux["kl_cov"]
-        q, targets, std, mean = aux["q"], aux["targets"], aux["std"], aux["mean"]
-        if lam is not None:
+        if aux["lam"] is not None:
             metrics.update(
-                self._lambda_metrics(lam, aux["lam_raw"], aux["margin"], aux["loss_lam"])
+                self._lambda_metrics(aux["lam"], aux["lam_raw"], aux["margin"], aux["loss_lam"])
             )
+        q, targets = aux["q"], aux["targets"]
         metrics.update(
             {
                 "critic/loss": aux["loss_q"].item(),
@@ -145,118 +323,21 @@ class Learner:
                 "critic/q_c_mean": q[..., 1:].sum(-1).mean().item(),
                 "critic/target_r_mean": targets[..., 0].mean().item(),
                 "critic/retrace_c_mean": aux["traces"].mean().item(),
-                "mpo/temperature": self.log_temperature.exp().item(),
-                "mpo/temperature_penalty": self.log_temperature_penalty.exp().item(),
-                "mpo/kl_mean": kl_mean.item(),
-                "mpo/kl_cov": kl_cov.item(),
+                "mpo/temperature": self.duals.log_temperature.exp().item(),
+                "mpo/temperature_penalty": self.duals.log_temperature_penalty.exp().item(),
+                "mpo/kl_mean": aux["kl_mean"].item(),
+                "mpo/kl_cov": aux["kl_cov"].item(),
                 "mpo/alpha_mean": aux["alpha_mean"].item(),
                 "mpo/alpha_cov": aux["alpha_cov"].item(),
-                "mpo/kl_weights": _kl_from_uniform(aux["weights"][:, 0]).item(),
+                "mpo/kl_weights": _kl_from_uniform(aux["weights"]).item(),
                 "mpo/q_policy_mean": aux["q_policy"].mean().item(),
-                "mpo/policy_loss": loss_policy.item(),
-                "mpo/std_mean": std.mean().item(),
-                "mpo/mean_abs": mean.abs().mean().item(),
+                "mpo/policy_loss": aux["loss_policy"].item(),
+                "mpo/std_mean": aux["std"].mean().item(),
+                "mpo/mean_abs": aux["mean"].abs().mean().item(),
                 "learner/updates": float(self.updates),
             }
         )
         return metrics
-
-    def _losses(
-        self, b: dict[str, torch.Tensor]
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
-        """Algorithm 1's lines 5–12 on one batch: the three losses and what the metrics need."""
-        cfg, method = self.cfg, self.method
-        if self.has_goal:
-            x = torch.cat([b["obs"], b["goal"]], -1)  # s_0..s_{T-1} (with z)
-            x_last = torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)
-        else:
-            x, x_last = b["obs"], b["next_obs"][-1:]
-        x_ext = torch.cat([x, x_last], 0)  # s_0..s_T: next_obs[t] is obs[t+1] inside a sequence
-        r_bar = self._bound(b["goal"])
-        v_bar = None if r_bar is None else r_bar / (1.0 - cfg.gamma)  # V̄_r = r̄/(1−γ)
-
-        # Target networks: π_old samples at every state, E_π Q' and the Retrace traces, all
-        # without autograd (the target critic's pass over the N sampled actions is the bulk of
-        # an update). The state part φ_s(s) is computed once per state, for the N sampled
-        # actions and for Q'(s_t, a_t) of the replayed ones.
-        with torch.no_grad():
-            mean_old, std_old = self.target_policy(x_ext)
-            samples = losses.gaussian_sample(mean_old, std_old, cfg.num_samples)  # [N, T+1, B, A]
-            feat_old = self.target_critic.state_features(x_ext)
-            q_samples = self.target_critic.q_from_features(feat_old.unsqueeze(0), samples)
-            q_target = self.target_critic.q_from_features(feat_old[:-1], b["action"])
-            v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
-            log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
-            traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)  # min(1, π/b)
-            # Without Retrace every trace is 1: the uncorrected n-step return (see config).
-            used = traces if cfg.retrace else torch.ones_like(traces)
-            reward = method.transform_reward(b["reward"], r_bar)
-            rewards = torch.cat([reward.unsqueeze(-1), b["costs"]], -1)  # heads: r, c_1..c_K
-            discounts = (cfg.gamma * b["discount"]).unsqueeze(-1)
-            targets = losses.retrace_targets(  # Eq. 7
-                rewards, discounts.expand_as(rewards), v_ext[1:], q_target, used.unsqueeze(-1)
-            )
-
-        # Critic loss (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
-        feat = self.critic.state_features(x)
-        q = self.critic.q_from_features(feat, b["action"])
-        loss_q = losses.critic_loss(q, targets, self._head_weights)
-        lam = lam_raw = loss_lam = None
-        loss_critic = loss_q
-        if method.uses_lambda:
-            assert v_bar is not None
-            lam_raw = self.critic.lambda_raw(x, feat)
-            loss_lam, lam = losses.lambda_loss(  # Eq. 8, Q_r = E_π Q_r(s, ·) stopped
-                lam_raw, v_ext[:-1, ..., 0], v_bar, self.lam_min, self.lam_max,
-                cfg.lambda_antiwindup,
-            )
-            loss_critic = loss_q + cfg.beta * loss_lam
-
-        # Policy loss (lines 11–12): MPO on the method's action value at s_0..s_{T-1}. It does
-        # not depend on the online critic (targets and λ' are stopped), so the critic, policy
-        # and dual losses share one backward pass and each optimiser steps on its own gradients.
-        q_old = q_samples[:, :-1]
-        q_policy = method.policy_q(q_old[..., 0], q_old[..., 1:].sum(-1), v_bar, lam)
-        a = samples[:, :-1].flatten(1, 2)  # [N, T·B, A]
-        # Both E-steps (Eq. 9 on Q and MO-MPO's action penalty) in one call: [N, 2, T·B].
-        weights, loss_temp = losses.e_step(
-            torch.stack([q_policy.flatten(1), losses.action_penalty(a)], 1),
-            torch.stack([self.log_temperature, self.log_temperature_penalty]).unsqueeze(-1),
-            self._epsilons,
-        )
-        mean, std = (t.flatten(0, 1) for t in self.policy(x))
-        mu_old, sd_old = mean_old[:-1].flatten(0, 1), std_old[:-1].flatten(0, 1)
-        # Decoupled fits, mean with σ_old and σ with μ_old, to both weight sets at once.
-        w = weights.sum(1)
-        fit = losses.weighted_log_likelihood(a, w, mean, sd_old)
-        fit = fit + losses.weighted_log_likelihood(a, w, mu_old, std)
-        kl_mean, kl_cov = (k.mean() for k in losses.decoupled_kl(mu_old, sd_old, mean, std))
-        alpha_mean, alpha_cov = self.log_alpha_mean.exp(), self.log_alpha_cov.exp()
-        loss_policy = -fit + alpha_mean * kl_mean + alpha_cov * kl_cov  # Eq. 11 as a penalty
-
-        # What the dual steps and the metrics read, detached: nothing flows back through them.
-        aux = dict(
-            lam=lam, lam_raw=lam_raw, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
-            loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
-            kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy, std=std,
-            mean=mean, alpha_mean=alpha_mean, alpha_cov=alpha_cov,
-        )  # fmt: skip
-        aux = {k: None if v is None else v.detach() for k, v in aux.items()}
-        return loss_critic, loss_policy, loss_temp, aux
-
-    def _apply(self, kl_mean: torch.Tensor, kl_cov: torch.Tensor) -> None:
-        """Clip the gradients, step the optimisers and the KL duals."""
-        cfg = self.cfg
-        torch.nn.utils.clip_grad_norm_(self._critic_params, cfg.grad_clip)
-        torch.nn.utils.clip_grad_norm_(self._policy_params, cfg.grad_clip)
-        self.critic_opt.step()
-        self.policy_opt.step()
-        self.dual_opt.step()
-        with torch.no_grad():  # keep the temperatures inside [1e-3, 1e3]
-            self.log_temperature.clamp_(-6.9, 6.9)
-            self.log_temperature_penalty.clamp_(-6.9, 6.9)
-        losses.kl_dual_step(self.log_alpha_mean, kl_mean, cfg.epsilon_mean, cfg.dual_lr)
-        losses.kl_dual_step(self.log_alpha_cov, kl_cov, cfg.epsilon_cov, cfg.dual_lr)
 
     def _lambda_metrics(
         self, lam: torch.Tensor, raw: torch.Tensor, margin: torch.Tensor, loss: torch.Tensor
@@ -295,12 +376,7 @@ class Learner:
             "policy_opt": self.policy_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
             "dual_opt": self.dual_opt.state_dict(),
-            "duals": {
-                "log_temperature": self.log_temperature.detach().cpu(),
-                "log_temperature_penalty": self.log_temperature_penalty.detach().cpu(),
-                "log_alpha_mean": self.log_alpha_mean.cpu(),
-                "log_alpha_cov": self.log_alpha_cov.cpu(),
-            },
+            "duals": {k: v.cpu() for k, v in self.duals.state_dict().items()},
             "updates": self.updates,
         }
 
@@ -312,55 +388,8 @@ class Learner:
             opt.load_state_dict(state[name])
             for group in opt.param_groups:  # a checkpoint's groups bring their own flags
                 group.update(fused=True, foreach=None)
-        with torch.no_grad():
-            for name, value in state["duals"].items():
-                getattr(self, name).copy_(value.to(self.device))
+        self.duals.load_state_dict(state["duals"])
         self.updates = int(state["updates"])
-
-
-class CompiledLosses:
-    """A loss function through torch.compile, falling back to the function itself if compiling
-    fails (a missing toolchain, an op the compiler does not support).
-
-    One graph for the forward pass of all three losses and, through AOTAutograd, their backward:
-    on a CPU an update is hundreds of small ops, and fusing them is where the time goes (about
-    1.2× more updates per second here, bench/learner.py). The backward is compiled on the first
-    call too (not lazily inside ``backward()``), so that a failure to compile it is caught here.
-    Random draws go through ATen's generator as in eager mode (``fallback_random``): a seed gives
-    the same samples compiled or not.
-    """
-
-    def __init__(self, fn: Callable, on_fail: Callable[[str], None] | None = None) -> None:
-        self.eager, self.on_fail = fn, on_fail
-        self.compiled = torch.compile(fn, fullgraph=True, options={"fallback_random": True})
-        self.failure: str | None = None
-        self._traced = False  # the first call traces and compiles, the backward included
-
-    @property
-    def active(self) -> bool:
-        """True while the compiled function is in use (False after a fallback)."""
-        return self.failure is None
-
-    def __call__(self, *args: Any) -> Any:
-        if self.failure is not None:
-            return self.eager(*args)
-        try:
-            if not self._traced:
-                import torch._functorch.config as functorch_config
-
-                with functorch_config.patch(force_non_lazy_backward_lowering=True):
-                    out = self.compiled(*args)
-            else:
-                out = self.compiled(*args)
-        except Exception as e:
-            first = (str(e).strip().splitlines() or [""])[0]
-            self.failure = f"{type(e).__name__}: {first}"[:300]  # one line for logs and events
-            print(f"torch.compile failed ({self.failure}); running eagerly", file=sys.stderr)
-            if self.on_fail is not None:
-                self.on_fail(self.failure)
-            return self.eager(*args)
-        self._traced = True
-        return out
 
 
 def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:

@@ -1,6 +1,7 @@
 """The paper's losses as small pure functions: Retrace (Eq. 7), the constraint (Eqs. 3, 5, 8) and
 MPO's E-step and decoupled M-step (Eqs. 9–12). ``detach()`` sits exactly where the maths stops a
-gradient. The learner strings them together in trainer/learner.py.
+gradient. The learner strings them together: plainly in trainer/learner.py, fused for speed in
+trainer/fused_update.py.
 """
 
 from __future__ import annotations
@@ -154,17 +155,23 @@ def weighted_log_likelihood(
 
 
 def kl_dual_step(
-    log_alpha: torch.Tensor, kl: torch.Tensor, epsilon: float, lr: float, floor: float = 1e-2
+    log_alpha: torch.Tensor,
+    kl: torch.Tensor,
+    epsilon: float,
+    lr: float,
+    floor: float,
+    cap: float,
 ) -> None:
     """In-place update of a KL dual α in log space: log α += lr·clip((KL − ε)/ε, −1, 10).
 
     A relative, clipped step instead of Adam on α·(ε − KL): the probe notes saw Adam-driven duals
     drift down and then jump by five orders of magnitude within 2k updates, freezing the policy.
-    α grows while the KL exceeds ε and shrinks when it is below, never under ``floor``.
+    α grows while the KL exceeds ε and shrinks when it is below, inside [``floor``, ``cap``]
+    (trainer/duals.py names the learner's bounds).
     """
     with torch.no_grad():
         step = ((kl.detach() - epsilon) / epsilon).clamp(-1.0, 10.0)
-        log_alpha.add_(lr * step).clamp_(min=math.log(floor), max=math.log(1e6))
+        log_alpha.add_(lr * step).clamp_(min=math.log(floor), max=math.log(cap))
 
 
 def action_penalty(actions: torch.Tensor) -> torch.Tensor:

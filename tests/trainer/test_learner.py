@@ -1,29 +1,29 @@
-"""One Learner.step against a plain re-statement of Algorithm 1's update.
+"""The learner's fused update (trainer/fused_update.py) against its plain form (trainer/learner.py).
 
-The learner fuses work for speed: the target critic's state part once for all sampled actions,
-both E-steps in one call, one fit to the summed E-step weights, Gaussian log-probs written out,
-no autograd for the target passes and one backward pass for the critic, policy and dual
-losses. The reference below does each piece the plain way (torch.distributions, a critic call
-per sampled action set, one backward and optimiser step per loss, in the paper's order), so
-the two must move every parameter identically — also when the learner's losses go through
-torch.compile (``compile="on"``), which fuses them into one graph.
+The fused form computes the target critic's state part once for all sampled actions, runs both
+E-steps in one call, fits the policy once to the summed E-step weights, writes Gaussian
+log-probs and KLs out, and takes one backward pass for the critic, policy and dual losses. The
+plain form does each piece the plain way (torch.distributions, a critic call per sampled action
+set, two E-steps, four fits, and one backward pass and optimiser step per loss in the paper's
+order), so the two must give the same losses and move every parameter identically — also when
+the fused losses go through torch.compile (``compile="on"``), which fuses them into one graph.
 """
 
 from __future__ import annotations
 
-import copy
+import math
 import os
 import shutil
 
 import numpy as np
 import pytest
 import torch
-from torch.distributions import Normal
 
-from trainer import losses
 from trainer.actor import Actor
 from trainer.config import TrainConfig
-from trainer.learner import CompiledLosses, Learner
+from trainer.duals import LOG_TEMPERATURE_MAX, LOG_TEMPERATURE_MIN, MPODuals
+from trainer.fused_update import CompiledLosses
+from trainer.learner import Learner, plain_losses
 from trainer.methods import get_method
 from trainer.replay import SequenceReplay
 
@@ -31,66 +31,18 @@ CFG = dict(
     task="cartpole-swingup", policy_hidden=(32, 32), critic_hidden=(32, 32), batch_size=8,
     seq_len=3, num_samples=6, device="cpu", retrace=True, cost_loss_weight=1.0,
 )  # fmt: skip
-
-
-def _clip_step(opt: torch.optim.Optimizer, params, clip: float) -> None:
-    torch.nn.utils.clip_grad_norm_(params, clip)
-    opt.step()
-
-
-def reference_step(L: Learner, b: dict[str, torch.Tensor]) -> None:
-    """Algorithm 1's update as the paper writes it (constrained method, fixed bound)."""
-    cfg = L.cfg
-    x = torch.cat([b["obs"], b["goal"]], -1)
-    x_ext = torch.cat([x, torch.cat([b["next_obs"][-1:], b["goal"][-1:]], -1)], 0)
-    v_bar = torch.full(x.shape[:-1], cfg.bound) / (1 - cfg.gamma)
-    with torch.no_grad():
-        mean_old, std_old = L.target_policy(x_ext)
-        samples = mean_old + std_old * torch.randn((cfg.num_samples, *mean_old.shape))
-        q_samples = L.target_critic.q(x_ext.expand(cfg.num_samples, *x_ext.shape), samples)
-        v_ext = q_samples.mean(0)
-        q_target = L.target_critic.q(x, b["action"])
-        log_pi = Normal(mean_old[:-1], std_old[:-1]).log_prob(b["action"]).sum(-1)
-        traces = (log_pi - b["logp"]).exp().clamp(max=1.0)
-        rewards = torch.cat([b["reward"][..., None], b["costs"]], -1)
-        discounts = (cfg.gamma * b["discount"])[..., None].expand_as(rewards)
-        targets = losses.retrace_targets(rewards, discounts, v_ext[1:], q_target, traces[..., None])
-    q = L.critic.q(x, b["action"])
-    loss_lam, lam = losses.lambda_loss(
-        L.critic.lambda_raw(x), v_ext[:-1, ..., 0], v_bar, L.lam_min, L.lam_max
-    )
-    L.critic_opt.zero_grad()
-    (losses.critic_loss(q, targets) + cfg.beta * loss_lam).backward()
-    _clip_step(L.critic_opt, L.critic.parameters(), cfg.grad_clip)
-
-    q_old = q_samples[:, :-1]
-    q_policy = losses.constrained_q(q_old[..., 0], q_old[..., 1:].sum(-1), v_bar, lam)
-    a = samples[:, :-1].flatten(1, 2)
-    w, dual = losses.e_step(q_policy.flatten(1), L.log_temperature, cfg.epsilon)
-    w_pen, dual_pen = losses.e_step(
-        losses.action_penalty(a), L.log_temperature_penalty, cfg.epsilon_penalty
-    )
-    mean, std = (t.flatten(0, 1) for t in L.policy(x))
-    mu_old, sd_old = mean_old[:-1].flatten(0, 1), std_old[:-1].flatten(0, 1)
-
-    def fit(weights, m, s):
-        return (weights * Normal(m, s).log_prob(a).sum(-1)).sum(0).mean()
-
-    total = sum(fit(ww, mean, sd_old) + fit(ww, mu_old, std) for ww in (w, w_pen))
-    kl_mean, kl_cov = (k.mean() for k in losses.decoupled_kl(mu_old, sd_old, mean, std))
-    loss_policy = -total + L.log_alpha_mean.exp() * kl_mean + L.log_alpha_cov.exp() * kl_cov
-    L.policy_opt.zero_grad()
-    loss_policy.backward()
-    _clip_step(L.policy_opt, L.policy.parameters(), cfg.grad_clip)
-    L.dual_opt.zero_grad()
-    (dual + dual_pen).backward()
-    L.dual_opt.step()
-    with torch.no_grad():
-        L.log_temperature.clamp_(-6.9, 6.9)
-        L.log_temperature_penalty.clamp_(-6.9, 6.9)
-    losses.kl_dual_step(L.log_alpha_mean, kl_mean, cfg.epsilon_mean, cfg.dual_lr)
-    losses.kl_dual_step(L.log_alpha_cov, kl_cov, cfg.epsilon_cov, cfg.dual_lr)
-    L.updates += 1
+VARIANTS = {
+    "constrained": {},
+    # the cartpole preset's uncorrected returns and cost weight, scaled cost heads, λ' anti-windup
+    "preset-scaled-antiwindup": dict(
+        retrace=None, cost_loss_weight=None, cost_scale=10.0, lambda_antiwindup=True
+    ),
+    # conditional on z (goal inputs, per-state bound), partial traces
+    "conditional": dict(task="cheetah-velocity", target_range=(0.0, 1.0), retrace_lambda=0.9),
+    # no λ': the penalty objective on min(r, r̄)
+    "clipped-penalty": dict(method="clipped-penalty", alpha=0.1),
+    "constrained-global": dict(method="constrained-global"),
+}
 
 
 def _sgd(L: Learner) -> None:
@@ -98,75 +50,136 @@ def _sgd(L: Learner) -> None:
     # differences of near-zero gradients into full-size steps.
     L.critic_opt = torch.optim.SGD(L.critic.parameters(), lr=1e-2)
     L.policy_opt = torch.optim.SGD(L.policy.parameters(), lr=1e-2)
-    L.dual_opt = torch.optim.SGD([L.log_temperature, L.log_temperature_penalty], lr=1e-2)
+    L.dual_opt = torch.optim.SGD(L.duals.parameters(), lr=1e-2)
 
 
 def _state(L: Learner) -> dict[str, torch.Tensor]:
     out = {f"policy.{k}": v for k, v in L.policy.state_dict().items()}
     out.update({f"critic.{k}": v for k, v in L.critic.state_dict().items()})
-    for name in ("log_temperature", "log_temperature_penalty", "log_alpha_mean", "log_alpha_cov"):
-        out[name] = getattr(L, name).detach()
+    out.update({f"duals.{k}": v for k, v in L.duals.state_dict().items()})
     return out
+
+
+def _learners(variant: str, **kinds: dict) -> tuple[SequenceReplay, dict[str, Learner]]:
+    """A replay of real transitions and one learner per entry of ``kinds`` (Learner keyword
+    arguments), all with the same initial weights."""
+    kw = {k: v for k, v in {**CFG, **VARIANTS[variant]}.items() if v is not None}
+    cfg = TrainConfig(**kw)
+    actor = Actor(cfg, seed=0)
+    env = actor.env
+    replay = SequenceReplay(10_000, env.obs_size, env.goal_size, env.action_size, env.n_costs)
+    replay.add(actor.collect(400)[0])
+    args = (cfg, get_method(cfg), env.obs_size, env.goal_size, env.action_size, env.n_costs)
+    out = {}
+    for name, extra in kinds.items():
+        torch.manual_seed(0)
+        L = Learner(*args, replay, torch.device("cpu"), **extra)
+        # Non-trivial std and λ' heads, so that σ's fit and Eq. 8's gradient are exercised:
+        # λ'(s) spread around λ'_max instead of at it everywhere (where every state's gradient
+        # would be projected away), a global λ' just inside it.
+        with torch.no_grad():
+            for w in (L.policy.std.weight, L.critic.lam_head.weight):
+                w.copy_(torch.linspace(-0.5, 0.5, w.numel()).view_as(w))
+            if L.critic.global_lambda is not None:
+                L.critic.global_lambda.sub_(1.0)
+        _sgd(L)
+        out[name] = L
+    return replay, out
+
+
+def _assert_close(got, want, what: str) -> None:
+    # atol 1e-5: float32 sums differ in the last bits with the thread count and the order of
+    # the sums; every value here moves by ≥ 1e-3 per update, so a real difference still shows
+    torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-5, msg=what)
+
+
+def _assert_same_losses(got, want) -> None:
+    for i, name in enumerate(("critic", "policy", "temperature")):
+        _assert_close(got[i], want[i], f"{name} loss")
+    assert got[3].keys() == want[3].keys()
+    for key, value in got[3].items():
+        if value is None:
+            assert want[3][key] is None, key
+        else:
+            _assert_close(value, want[3][key], key)
 
 
 needs_cxx = pytest.mark.skipif(
     shutil.which(os.environ.get("CXX", "g++")) is None, reason="torch.compile needs a C++ compiler"
 )
+CASES = [pytest.param(v, False, id=f"{v}-eager") for v in VARIANTS] + [
+    pytest.param("constrained", True, id="constrained-compiled", marks=needs_cxx)
+]
 
 
-@pytest.mark.parametrize(
-    "compiled", [False, pytest.param(True, marks=needs_cxx)], ids=["eager", "compiled"]
-)
-def test_learner_step_equals_the_plain_update(compiled: bool):
+@pytest.mark.parametrize("variant, compiled", CASES)
+def test_fused_update_equals_the_plain_one(variant: str, compiled: bool):
     steps = 3
-    cfg = TrainConfig(**CFG)
-    actor = Actor(cfg, seed=0)
-    env = actor.env
-    replay = SequenceReplay(10_000, env.obs_size, env.goal_size, env.action_size, env.n_costs)
-    replay.add(actor.collect(400)[0])
-    torch.manual_seed(0)
-    args = (cfg, get_method(cfg), env.obs_size, env.goal_size, env.action_size, env.n_costs)
-    fast = Learner(*args, replay, torch.device("cpu"))
-    plain = copy.deepcopy(fast)
-    eager = copy.deepcopy(fast)
-    if compiled:  # what compile="on" does, after the copies (a compiled function is not copied)
-        fast.compiled = fast._losses = CompiledLosses(fast._losses)
-    # give the policy a non-trivial std head so that σ's fit is exercised too
-    with torch.no_grad():
-        for L in (fast, plain, eager):
-            L.policy.std.weight.copy_(
-                torch.linspace(-0.5, 0.5, L.policy.std.weight.numel()).view_as(L.policy.std.weight)
-            )
-    for L in (fast, plain, eager):
-        _sgd(L)
+    replay, ls = _learners(
+        variant, fast=dict(compile_update=compiled), plain=dict(plain=True), eager={}
+    )
+    fast, plain = ls["fast"], ls["plain"]
+    assert plain._losses is plain_losses
     before = {k: v.clone() for k, v in _state(fast).items()}
     rng = np.random.default_rng(1)
     for k in range(steps):
         replay.rng = np.random.default_rng(rng.integers(1 << 30))
         batch = {k2: torch.from_numpy(v.copy()) for k2, v in replay.sample(8, 3).items()}
-        fast._batch = eager._batch = lambda b=batch: b  # the same sequences for all
+        for L in ls.values():
+            L._batch = lambda b=batch: b  # the same sequences for all
+        # the same losses on the same weights, batch and samples
         torch.manual_seed(100 + k)
-        with torch._dynamo.config.patch(error_on_recompile=True):  # one trace serves every update
-            metrics = fast.step(with_metrics=k == steps - 1)
+        with torch._dynamo.config.patch(error_on_recompile=True):  # one trace for every update
+            fused = fast._losses(fast, batch)
         torch.manual_seed(100 + k)
-        reference_step(plain, batch)
-        torch.manual_seed(100 + k)
-        eager_metrics = eager.step(with_metrics=k == steps - 1)
-    assert metrics["learner/updates"] == steps
+        _assert_same_losses(fused, plain_losses(fast, batch))
+        # and the same step
+        metrics = {}
+        for name, L in ls.items():
+            torch.manual_seed(100 + k)
+            with torch._dynamo.config.patch(error_on_recompile=True):
+                metrics[name] = L.step(with_metrics=k == steps - 1)
+    assert metrics["fast"]["learner/updates"] == steps
     if compiled:
-        assert fast.compiled.active  # it ran compiled, not through the eager fallback
+        assert fast.compiled is not None and fast.compiled.active  # not the eager fallback
         assert fast.compiled.failure is None
-    # every logged metric (duals before their step, λ statistics, KLs…) as the eager learner's
-    assert metrics.keys() == eager_metrics.keys()
-    for key, value in metrics.items():
-        assert value == pytest.approx(eager_metrics[key], rel=1e-4, abs=1e-5), key
+    # every logged metric (duals, λ statistics, KLs…) as the eager fused and the plain learner's
+    for other in ("eager", "plain"):
+        assert metrics["fast"].keys() == metrics[other].keys()
+        for key, value in metrics["fast"].items():
+            assert value == pytest.approx(metrics[other][key], rel=1e-4, abs=1e-5), (other, key)
     moved = 0
     for name, value in _state(fast).items():
-        # atol 1e-5: float32 sums differ in the last bits with the thread count; every value
-        # here moves by ≥ 1e-3 per update, so a real difference still shows
-        torch.testing.assert_close(value, _state(plain)[name], rtol=1e-5, atol=1e-5, msg=name)
+        _assert_close(value, _state(plain)[name], name)
         moved += int(not torch.equal(value, before[name]))
     assert moved > 20  # the comparison is not between untouched networks
+
+
+def test_duals_checkpoint_keeps_its_format_and_bounds():
+    # Old checkpoints hold "duals" as these four log values; they load, and the temperatures
+    # stay inside [1e-3, 1e3] however far a step pushes them.
+    cfg = TrainConfig(**CFG)
+    duals = MPODuals(cfg)
+    old = {
+        "log_temperature": torch.tensor(0.3), "log_temperature_penalty": torch.tensor(-1.0),
+        "log_alpha_mean": torch.tensor(0.5), "log_alpha_cov": torch.tensor(2.0),
+    }  # fmt: skip
+    assert duals.state_dict().keys() == old.keys()
+    duals.load_state_dict(old)
+    assert duals.alpha_cov.item() == pytest.approx(math.exp(2.0))
+    with torch.no_grad():
+        duals.log_temperature.fill_(50.0)
+        duals.log_temperature_penalty.fill_(-50.0)
+    duals.project_temperatures_()
+    assert duals.log_temperature.item() == pytest.approx(LOG_TEMPERATURE_MAX)
+    assert duals.log_temperature_penalty.item() == pytest.approx(LOG_TEMPERATURE_MIN)
+    assert 0.99e-3 <= duals.log_temperature_penalty.exp().item() <= 1.01e-3
+    assert 0.99e3 <= duals.log_temperature.exp().item() <= 1.01e3
+    # the KL duals stay inside their range too: a KL far above its bound for many steps
+    for _ in range(1000):
+        duals.kl_step_(torch.tensor(1e3), torch.tensor(0.0))
+    assert duals.alpha_mean.item() == pytest.approx(1e6, rel=1e-4)
+    assert duals.alpha_cov.item() == pytest.approx(1e-2, rel=1e-4)
 
 
 def test_replay_rows_hold_every_field_of_the_transition():
