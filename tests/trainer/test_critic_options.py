@@ -31,7 +31,7 @@ def test_the_cost_loss_is_the_error_of_the_scaled_heads():
     learner = Learner(cfg, get_method(cfg), 5, 0, 1, 1, replay, torch.device("cpu"))
     q = torch.tensor([[50.0, 300.0]])
     target = torch.tensor([[52.0, 320.0]])
-    loss = losses.critic_loss(q, target, learner._head_weights)
+    loss = losses.critic_loss(q, target, learner.head_weights)
     torch.testing.assert_close(loss, torch.tensor((52.0 - 50.0) ** 2 + (32.0 - 30.0) ** 2))
 
 
