@@ -138,6 +138,10 @@ def write_report(book: RunBook, here: Path, command: str, wall_s: float, variant
     commands = old.get("commands", [])
     if "--report" not in command.split() and command not in commands:
         commands.append(command)  # each screening invocation trained some of the runs
+    # A run measured on an earlier machine whose run store is gone stays in the table as it was
+    # measured; one of the same key in this store replaces it.
+    here_now = {r["run"] for r in runs}
+    runs = [r for r in old.get("runs", []) if r["run"] not in here_now] + runs
     res = {
         "commands": commands,
         "invocation_wall_s": round(wall_s, 1),
