@@ -1,4 +1,5 @@
-"""anycost's storage: the only code that knows the schema (runs, metrics, artifacts, events, jobs).
+"""anycost's storage: the only code that knows the schema (runs, metrics, artifacts, events, jobs,
+sweeps).
 
 Free of torch and FastAPI: the trainer writes through it directly (sqlite:// or postgresql:// URIs)
 and the backend serves it.

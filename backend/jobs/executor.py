@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from backend.jobs.queue import JobView
+from storage.entities import Job
 
 
 @dataclass
@@ -51,7 +51,7 @@ class Executor(Protocol):
     """True when attempts outlive the scheduler (Ray): on restart they are re-attached, and a
     scheduler that stops leaves them running instead of stopping them."""
 
-    def start(self, job: JobView, log_file: Path, resume: bool) -> Handle: ...
+    def start(self, job: Job, log_file: Path, resume: bool) -> Handle: ...
 
     def poll(self, handle: Handle) -> Outcome | None:
         """None while the attempt runs."""
@@ -65,6 +65,6 @@ class Executor(Protocol):
         """Stop it now (after the grace period)."""
         ...
 
-    def attach(self, job: JobView, log_file: Path) -> Handle | None:
+    def attach(self, job: Job, log_file: Path) -> Handle | None:
         """A handle on an attempt started by a scheduler that is gone, if it still runs."""
         ...

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from backend.jobs.command import TrainerTarget, target_env, trainer_args
 from backend.jobs.executor import Handle, Outcome
-from backend.jobs.queue import JobView
+from storage.entities import Job
 
 PR_SET_PDEATHSIG = 1
 # argv: <expected parent pid> <program> <args…>. Exits at once if the parent is already gone
@@ -48,14 +48,14 @@ class LocalExecutor:
         self.cwd = cwd
         self.python = python
 
-    def command(self, job: JobView, resume: bool) -> list[str]:
+    def command(self, job: Job, resume: bool) -> list[str]:
         assert job.run_id is not None
         trainer = [self.python, "-m", "trainer", *trainer_args(job.config, job.run_id, self.target, resume)]  # fmt: skip
         if sys.platform.startswith("linux"):
             return [self.python, "-c", _LAUNCHER, str(os.getpid()), *trainer]
         return trainer
 
-    def start(self, job: JobView, log_file: Path, resume: bool) -> Handle:
+    def start(self, job: Job, log_file: Path, resume: bool) -> Handle:
         assert job.run_id is not None
         log_file.parent.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, **target_env(self.target), "PYTHONUNBUFFERED": "1"}
@@ -83,7 +83,7 @@ class LocalExecutor:
     def kill(self, handle: Handle) -> None:
         signal_group(handle.pid, signal.SIGKILL)
 
-    def attach(self, job: JobView, log_file: Path) -> Handle | None:
+    def attach(self, job: Job, log_file: Path) -> Handle | None:
         return None  # a process started by another scheduler cannot be waited for
 
 

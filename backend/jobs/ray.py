@@ -28,7 +28,7 @@ from typing import Any
 
 from backend.jobs.command import TrainerTarget, last_error_line, target_env, trainer_args
 from backend.jobs.executor import Handle, Outcome
-from backend.jobs.queue import JobView
+from storage.entities import Job
 
 log = logging.getLogger("anycost.jobs")
 
@@ -77,12 +77,12 @@ class RayExecutor:
             self._client = JobSubmissionClient(self.address)
         return self._client
 
-    def entrypoint(self, job: JobView, resume: bool) -> str:
+    def entrypoint(self, job: Job, resume: bool) -> str:
         assert job.run_id is not None
         args = [self.python, "-m", "trainer", *trainer_args(job.config, job.run_id, self.target, resume)]  # fmt: skip
         return "exec " + shlex.join(args)  # exec: Ray's SIGTERM reaches the trainer itself
 
-    def start(self, job: JobView, log_file: Path, resume: bool) -> Handle:
+    def start(self, job: Job, log_file: Path, resume: bool) -> Handle:
         assert job.run_id is not None
         cpus, gpus = entrypoint_resources(job.config)
         submission_id = f"anycost-job{job.id}-a{job.attempts}-{os.urandom(3).hex()}"
@@ -166,7 +166,7 @@ class RayExecutor:
             log.warning("job %s: %s", handle.job_id, PENDING_STOP)
             handle.abandoned = True
 
-    def attach(self, job: JobView, log_file: Path) -> Handle | None:
+    def attach(self, job: Job, log_file: Path) -> Handle | None:
         if not job.external_id or job.run_id is None:
             return None
         try:

@@ -21,12 +21,12 @@ import os
 import socket
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 
 from backend.jobs.executor import Executor, Handle
 from backend.jobs.local import is_trainer_of, pid_alive, stop_orphan
-from backend.jobs.queue import JobQueue, JobView
-from storage.models import utcnow
+from storage.entities import Job
+from storage.jobs import JobQueue
 
 log = logging.getLogger("anycost.jobs")
 
@@ -55,7 +55,7 @@ class WorkerId:
         return f"{self.host}:{self.pid}:{self.token}"
 
 
-def owner_gone(job: JobView, me: WorkerId, lost_after_s: float, now: datetime) -> str | None:
+def owner_gone(job: Job, me: WorkerId, lost_after_s: float, now: datetime) -> str | None:
     """Why `job`'s owner counts as gone, or None while it may still be running it."""
     owner = WorkerId.parse(job.worker)
     if owner == me:
@@ -83,7 +83,7 @@ class Recovery:
         on_lost: str,
         lost_after_s: float,
         grace_s: float,
-        log_file: Callable[[JobView], object],
+        log_file: Callable[[Job], object],
     ):
         if on_lost not in ON_LOST:
             raise ValueError(f"on_lost must be one of {', '.join(ON_LOST)}")
@@ -94,7 +94,7 @@ class Recovery:
     def sweep(self) -> list[Handle]:
         """Handle every lost job once; returns handles of re-attached (Ray) attempts."""
         adopted: list[Handle] = []
-        now = utcnow()
+        now = datetime.now(UTC)
         for job in self.queue.active():
             if job.executor == "ray" and self.executor.name != "ray":
                 continue  # only a Ray scheduler can tell whether a Ray attempt still runs
@@ -109,7 +109,7 @@ class Recovery:
             self.lose(job, reason)
         return adopted
 
-    def _reattach(self, job: JobView) -> Handle | None:
+    def _reattach(self, job: Job) -> Handle | None:
         if not self.executor.keeps_running or job.executor != self.executor.name:
             return None
         handle = self.executor.attach(job, self.log_file(job))
@@ -118,13 +118,13 @@ class Recovery:
             return handle
         return None
 
-    def _stop_survivor(self, job: JobView) -> None:
+    def _stop_survivor(self, job: Job) -> None:
         owner = WorkerId.parse(job.worker)
         if owner and owner.host == self.me.host and is_trainer_of(job.pid, job.run_id):
             log.warning("job %s: stopping trainer pid %s left by %s", job.id, job.pid, owner)
             stop_orphan(job.pid, self.grace_s)
 
-    def lose(self, job: JobView, reason: str) -> None:
+    def lose(self, job: Job, reason: str) -> None:
         """Requeue (or fail) one lost job; a job being cancelled simply ends cancelled."""
         if job.state == "cancelling":
             self._end(job, "cancelled", f"lost while cancelling: {reason}")
@@ -140,7 +140,7 @@ class Recovery:
         else:
             self._end(job, "failed", f"lost: {reason}")
 
-    def _end(self, job: JobView, state: str, error: str) -> None:
+    def _end(self, job: Job, state: str, error: str) -> None:
         if self.queue.finish(job.id, job.worker or "", state, None, error):
             log.warning("job %s: %s", job.id, error)
             self.queue.set_run_status(job.run_id, state)

@@ -3,7 +3,7 @@
 Every `poll_interval` it (1) reaps attempts that ended and records their outcome, (2) signals
 attempts whose job was asked to cancel (SIGTERM / Ray stop; the forced stop after the grace
 period), (3) writes heartbeats, (4) now and then looks for jobs lost by other schedulers, and
-(5) claims queued jobs up to `max_jobs` at once (FIFO within priority; backend/jobs/queue.py
+(5) claims queued jobs up to `max_jobs` at once (FIFO within priority; storage/jobs.py
 makes the claim atomic across processes and machines). The API calls `wake()` after a submit or
 cancel so that nothing waits for the next tick.
 
@@ -21,9 +21,10 @@ from pathlib import Path
 
 from backend.jobs.command import TrainerTarget, describe_exit, last_error_line, log_relpath
 from backend.jobs.executor import Executor, Handle, Outcome
-from backend.jobs.queue import ACTIVE, ENDED_STATES, JobQueue, JobView
 from backend.jobs.recovery import Recovery, WorkerId
 from storage import NotFound, Store
+from storage.entities import Job
+from storage.jobs import ACTIVE, ENDED_STATES, JobQueue
 
 log = logging.getLogger("anycost.jobs")
 
@@ -68,7 +69,7 @@ class Scheduler:
         """Ids of the jobs this scheduler is running now."""
         return sorted(self._handles)
 
-    def log_file(self, job: JobView) -> Path:
+    def log_file(self, job: Job) -> Path:
         assert job.run_id is not None
         return self.store.run_dir(job.run_id) / log_relpath(job.id, job.attempts)
 
@@ -126,7 +127,7 @@ class Scheduler:
         for job in self.queue.claim(self.worker_id, self.executor.name, free):
             self._launch(job)
 
-    def _launch(self, job: JobView) -> None:
+    def _launch(self, job: Job) -> None:
         if job.run_id is None:
             self.queue.finish(job.id, self.worker_id, "failed", None, "the job's run was deleted")
             return

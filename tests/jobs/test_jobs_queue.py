@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from jobhelpers import tiny
 
-from backend.jobs.queue import JobQueue
 from storage import Conflict, Store
+from storage.jobs import JobQueue
 
 
 def _queue(db_url: str, data_dir: Path) -> JobQueue:

@@ -15,9 +15,9 @@ from jobhelpers import start_server, tiny, wait_for, wait_state, wait_step
 
 from backend.jobs.command import TrainerTarget
 from backend.jobs.local import LocalExecutor, pid_alive
-from backend.jobs.queue import JobQueue
 from backend.jobs.recovery import Recovery, WorkerId
 from storage import Store, migrate
+from storage.jobs import JobQueue
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -17,11 +17,11 @@ from backend.bounds import IdPath, IdQuery, Offset
 from backend.deps import StoreDep
 from backend.errors import field_error
 from backend.jobs.command import tail_lines
-from backend.jobs.queue import JOB_STATES, JobView
 from backend.jobs.runtime import JobsRuntime
 from backend.jobs.schemas import JobCreate, JobPublic, JobsPublic, LogsPublic
 from backend.jobs.validation import stored_config, validate_config
 from storage import NotFound, Store
+from storage.entities import JOB_STATES, Job
 from trainer.config import TrainConfig
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -37,7 +37,7 @@ def get_jobs(request: Request) -> JobsRuntime:
 JobsDep = Annotated[JobsRuntime, Depends(get_jobs)]
 
 
-def _public(jobs: JobsRuntime, job: JobView) -> JobPublic:
+def _public(jobs: JobsRuntime, job: Job) -> JobPublic:
     return JobPublic(**jobs.public([job])[0])
 
 
@@ -51,7 +51,7 @@ def config_schema() -> dict[str, Any]:
 def submit_job(body: JobCreate, jobs: JobsDep) -> JobPublic:
     """Validate a training config and queue it (422 names the field and the allowed values)."""
     cfg = validate_config(body.config)
-    job = jobs.queue.submit(
+    job = jobs.submit(
         stored_config(cfg), experiment=body.experiment, name=body.name, tags=body.tags,
         priority=body.priority,
     )  # fmt: skip
@@ -101,7 +101,7 @@ def retry_job(job_id: IdPath, jobs: JobsDep) -> JobPublic:
     return _public(jobs, job)
 
 
-def _log_file(store: Store, job: JobView) -> Path | None:
+def _log_file(store: Store, job: Job) -> Path | None:
     if job.run_id is None or job.log_path is None:
         return None
     return store.files.resolve(job.run_id, job.log_path)
@@ -121,7 +121,7 @@ def job_logs(
     return LogsPublic(job_id=job.id, attempt=job.attempts, path=job.log_path, lines=lines)
 
 
-def _existing_job(job_id: int, jobs: JobsDep) -> JobView:
+def _existing_job(job_id: int, jobs: JobsDep) -> Job:
     """404 before the stream starts, not an error in the middle of it."""
     return jobs.queue.get(job_id)
 
@@ -129,7 +129,7 @@ def _existing_job(job_id: int, jobs: JobsDep) -> JobView:
 @router.get("/{job_id}/logs/stream", response_class=EventSourceResponse)
 async def stream_logs(
     request: Request,
-    job: Annotated[JobView, Depends(_existing_job)],
+    job: Annotated[Job, Depends(_existing_job)],
     jobs: JobsDep,
     store: StoreDep,
     tail: Annotated[int, Query(ge=0, le=MAX_TAIL)] = 100,
@@ -157,11 +157,11 @@ def _json(obj: Any) -> str:
 class _LogFollower:
     """Reads what was appended to the current attempt's log since the last read (whole lines)."""
 
-    def __init__(self, store: Store, job: JobView, tail: int):
+    def __init__(self, store: Store, job: Job, tail: int):
         self.store, self.tail = store, tail
         self.attempt, self.pos, self.first = job.attempts, 0, True
 
-    def read(self, job: JobView) -> list[str]:
+    def read(self, job: Job) -> list[str]:
         if job.attempts != self.attempt:  # a retry or a recovery started a new log file
             self.attempt, self.pos, self.first = job.attempts, 0, False
         path = _log_file(self.store, job)

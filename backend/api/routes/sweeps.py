@@ -11,12 +11,12 @@ from fastapi import APIRouter, Query, status
 
 from backend.api.routes.jobs import JobsDep
 from backend.bounds import IdPath, Offset
-from backend.jobs.queue import JobView, SweepView
 from backend.jobs.runtime import JobsRuntime
 from backend.jobs.schemas import PresetPublic, SweepCreate, SweepPublic, SweepsPublic
 from backend.jobs.sweeps import PRESETS, expand, preset_request
 from backend.jobs.validation import stored_config
 from storage import Conflict
+from storage.entities import Job, Sweep
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
 
@@ -44,7 +44,7 @@ def create_sweep(body: SweepCreate, jobs: JobsDep) -> SweepPublic:
     )  # fmt: skip
     for i, (cfg, values) in enumerate(zip(expansion.configs, expansion.values, strict=True)):
         name = f"{label}-{sweep.id}-{i}: " + ", ".join(f"{k}={v}" for k, v in values.items())
-        jobs.queue.submit(
+        jobs.submit(
             stored_config(cfg), experiment=exp.id, name=name[:200], priority=body.priority,
             sweep_id=sweep.id, tags=[f"sweep:{sweep.id}"],
         )  # fmt: skip
@@ -79,12 +79,12 @@ def cancel_sweep(sweep_id: IdPath, jobs: JobsDep) -> SweepPublic:
     return _public(jobs, sweep)
 
 
-def _jobs_of(jobs: JobsRuntime, sweep_id: int) -> list[JobView]:
+def _jobs_of(jobs: JobsRuntime, sweep_id: int) -> list[Job]:
     found, _ = jobs.queue.list(sweep_id=sweep_id, limit=1_000_000)
     return sorted(found, key=lambda j: j.id)
 
 
-def _public(jobs: JobsRuntime, sweep: SweepView) -> SweepPublic:
+def _public(jobs: JobsRuntime, sweep: Sweep) -> SweepPublic:
     members = jobs.public(_jobs_of(jobs, sweep.id))
     keys = list(sweep.grid)
     done = sum(j["progress"]["steps_done"] for j in members)

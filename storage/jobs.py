@@ -16,77 +16,21 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from datetime import datetime
 from typing import Any
 
 from sqlalchemy import func, select, update
 
-from storage import Store, models
+from storage import models
 from storage.db import make_sessionmaker
-from storage.entities import Entity
+from storage.entities import ENDED_STATES, JOB_STATES, Job, Sweep
 from storage.errors import Conflict, NotFound
-from storage.models import Sweep, utcnow
+from storage.models import utcnow
+from storage.store import Store
 
-JOB_STATES = ("queued", "running", "cancelling", "succeeded", "failed", "cancelled")
-ENDED_STATES = ("succeeded", "failed", "cancelled")
+__all__ = ["ACTIVE", "ENDED_STATES", "JOB_STATES", "RETRYABLE", "JobQueue"]
+
 ACTIVE = ("running", "cancelling")
 RETRYABLE = ("failed", "cancelled")
-
-
-@dataclass(frozen=True)
-class JobView(Entity):
-    id: int
-    run_id: int | None
-    experiment_id: int | None
-    sweep_id: int | None
-    config: dict[str, Any]
-    state: str
-    priority: int
-    attempts: int
-    executor: str | None
-    external_id: str | None
-    worker: str | None
-    pid: int | None
-    heartbeat_at: datetime | None
-    exit_code: int | None
-    error: str | None
-    log_path: str | None
-    created_at: datetime
-    started_at: datetime | None
-    ended_at: datetime | None
-
-    @classmethod
-    def of(cls, row: models.Job) -> JobView:
-        return cls(
-            row.id, row.run_id, row.experiment_id, row.sweep_id, dict(row.config or {}),
-            row.state, row.priority, row.attempts, row.executor, row.external_id, row.worker,
-            row.pid, row.heartbeat_at, row.exit_code, row.error, row.log_path,
-            row.created_at, row.started_at, row.ended_at,
-        )  # fmt: skip
-
-    @property
-    def ended(self) -> bool:
-        return self.state in ENDED_STATES
-
-
-@dataclass(frozen=True)
-class SweepView(Entity):
-    id: int
-    name: str | None
-    experiment_id: int | None
-    preset: str | None
-    base_config: dict[str, Any]
-    grid: dict[str, Any]
-    dropped: int
-    created_at: datetime
-
-    @classmethod
-    def of(cls, row: Sweep) -> SweepView:
-        return cls(
-            row.id, row.name, row.experiment_id, row.preset, dict(row.base_config or {}),
-            dict(row.grid or {}), row.dropped, row.created_at,
-        )  # fmt: skip
 
 
 class JobQueue:
@@ -107,15 +51,15 @@ class JobQueue:
         tags: Sequence[str] = (),
         priority: int = 0,
         sweep_id: int | None = None,
-    ) -> JobView:
-        """Create the job's run (status queued) and the queued job pointing at it.
+    ) -> Job:
+        """Create the job's run (status queued, named `name` or run-<id>) and the queued job.
 
         The run exists from the start so that the dashboard lists it and so that every later
         attempt (retry, recovery) attaches to this one run instead of creating another.
         """
         config = dict(config)
         run = self.store.create_run(
-            experiment=experiment, name=name or default_run_name(config), config=config,
+            experiment=experiment, name=name, config=config,
             tags=list(tags),
             seed=config.get("seed"), task=config.get("task"), method=config.get("method"),
             status="queued",
@@ -128,18 +72,18 @@ class JobQueue:
                 )  # fmt: skip
                 s.add(row)
                 s.flush()
-                return JobView.of(row)
+                return Job.of(row)
         except Exception:
             self.store.delete_run(run.id)  # no run without its job
             raise
 
     # ---- reading -----------------------------------------------------------------------------
-    def get(self, job_id: int) -> JobView:
+    def get(self, job_id: int) -> Job:
         with self._read() as s:
             row = s.get(models.Job, job_id)
             if row is None:
                 raise NotFound(f"job {job_id} not found")
-            return JobView.of(row)
+            return Job.of(row)
 
     def list(
         self,
@@ -149,7 +93,7 @@ class JobQueue:
         run_id: int | None = None,
         limit: int = 100,
         offset: int = 0,
-    ) -> tuple[list[JobView], int]:
+    ) -> tuple[list[Job], int]:
         """Newest first, with the total count of matching jobs."""
         J = models.Job
         q = select(J)
@@ -164,9 +108,9 @@ class JobQueue:
         with self._read() as s:
             total = s.scalar(select(func.count()).select_from(q.subquery()))
             rows = s.scalars(q.order_by(J.id.desc()).limit(limit).offset(offset))
-            return [JobView.of(r) for r in rows], int(total or 0)
+            return [Job.of(r) for r in rows], int(total or 0)
 
-    def active(self) -> list[JobView]:
+    def active(self) -> list[Job]:
         """Jobs some scheduler holds (running or being cancelled)."""
         jobs, _ = self.list(state=ACTIVE, limit=1_000_000)
         return jobs
@@ -181,7 +125,7 @@ class JobQueue:
             return {i: (state, worker) for i, state, worker in rows}
 
     # ---- the scheduler's side ----------------------------------------------------------------
-    def claim(self, worker: str, executor: str, limit: int) -> list[JobView]:
+    def claim(self, worker: str, executor: str, limit: int) -> list[Job]:
         """Atomically move up to `limit` queued jobs (highest priority, then oldest) to running."""
         if limit <= 0:
             return []
@@ -288,7 +232,7 @@ class JobQueue:
                 self.store.set_status(run_id, status)
 
     # ---- the API's side ----------------------------------------------------------------------
-    def request_cancel(self, job_id: int) -> JobView:
+    def request_cancel(self, job_id: int) -> Job:
         """A queued job ends at once; a running one is signalled by its scheduler. 409 if ended."""
         if self._set(job_id, {"state": "queued"}, state="cancelled", ended_at=utcnow()):
             job = self.get(job_id)
@@ -300,7 +244,7 @@ class JobQueue:
             raise Conflict(f"job {job_id} has already ended ({job.state}); nothing to cancel")
         return job
 
-    def retry(self, job_id: int) -> JobView:
+    def retry(self, job_id: int) -> Job:
         """Queue a failed or cancelled job again; its run resumes from the last checkpoint."""
         if not self._set(
             job_id, {"state": RETRYABLE},
@@ -325,41 +269,26 @@ class JobQueue:
         base_config: Mapping[str, Any],
         grid: Mapping[str, Any],
         dropped: int,
-    ) -> SweepView:
+    ) -> Sweep:
         with self._write.begin() as s:
-            row = Sweep(
+            row = models.Sweep(
                 name=name, experiment_id=experiment_id, preset=preset,
                 base_config=dict(base_config), grid=dict(grid), dropped=dropped,
             )  # fmt: skip
             s.add(row)
             s.flush()
-            return SweepView.of(row)
+            return Sweep.of(row)
 
-    def get_sweep(self, sweep_id: int) -> SweepView:
+    def get_sweep(self, sweep_id: int) -> Sweep:
         with self._read() as s:
-            row = s.get(Sweep, sweep_id)
+            row = s.get(models.Sweep, sweep_id)
             if row is None:
                 raise NotFound(f"sweep {sweep_id} not found")
-            return SweepView.of(row)
+            return Sweep.of(row)
 
-    def list_sweeps(self, limit: int = 100, offset: int = 0) -> tuple[list[SweepView], int]:
+    def list_sweeps(self, limit: int = 100, offset: int = 0) -> tuple[list[Sweep], int]:
         with self._read() as s:
-            total = s.scalar(select(func.count()).select_from(Sweep))
-            rows = s.scalars(select(Sweep).order_by(Sweep.id.desc()).limit(limit).offset(offset))
-            return [SweepView.of(r) for r in rows], int(total or 0)
-
-
-def default_run_name(config: Mapping[str, Any]) -> str:
-    """A name a user can read in the runs table: task, method, what sets it apart, seed."""
-    parts = [str(config.get("task", "run")), str(config.get("method", ""))]
-    if config.get("target_range"):
-        lo, hi = config["target_range"]
-        parts.append(f"z∈[{lo:g},{hi:g}]")
-    elif config.get("target") is not None:
-        parts.append(f"v={config['target']:g}")
-    elif config.get("bound") is not None:
-        parts.append(f"r̄={config['bound']:g}")
-    if config.get("alpha") is not None:
-        parts.append(f"α={config['alpha']:g}")
-    parts.append(f"seed {config.get('seed', 0)}")
-    return " ".join(p for p in parts if p)
+            total = s.scalar(select(func.count()).select_from(models.Sweep))
+            q = select(models.Sweep).order_by(models.Sweep.id.desc()).limit(limit).offset(offset)
+            rows = s.scalars(q)
+            return [Sweep.of(r) for r in rows], int(total or 0)
