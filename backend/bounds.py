@@ -1,6 +1,6 @@
 """Bounded types for request fields, derived from the columns they are stored in (storage.limits).
 
-`Text(models.Run.name)` is a string no longer than the column with no NUL; `Int(models.Job.priority)`
+`Text("runs.name")` is a string no longer than the column with no NUL; `Int("jobs.priority")`
 an integer the column holds on PostgreSQL (32-bit INTEGER); `Json()` a JSON value no deeper and no
 larger than storage.limits allows. The bounds appear in the OpenAPI schema (maxLength, minimum,
 maximum), and a value outside them is a 422 naming the field on SQLite and PostgreSQL alike.
@@ -14,10 +14,8 @@ from fastapi import Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import AfterValidator, Field
 from pydantic_core import PydanticCustomError
-from sqlalchemy.orm import InstrumentedAttribute
 
 from backend.errors import field_error
-from storage import models
 from storage.limits import (
     MAX_ID,
     MAX_JSON_BYTES,
@@ -32,7 +30,7 @@ from storage.limits import (
 )
 from storage.params import flatten
 
-PARAM_KEY_LENGTH = max_length(models.Param.key)
+PARAM_KEY_LENGTH = max_length("params.key")
 JSON_VALUE_ERROR = "json_value"
 """the error type of a JSON field's bounds; its ctx["where"] is the path inside the field"""
 
@@ -43,14 +41,16 @@ def _no_nul(v: str) -> str:
     return v
 
 
-def Text(column: InstrumentedAttribute | None = None, *, min_length: int = 0) -> Any:  # noqa: N802
-    """A string that fits `column` (or an unbounded TEXT column's API limit) and has no NUL."""
+def Text(column: str | None = None, *, min_length: int = 0) -> Any:  # noqa: N802
+    """A string that fits `column` ("table.column"; None: an unbounded TEXT column's API limit)
+    and has no NUL."""
     limit = max_length(column) if column is not None else MAX_TEXT_LENGTH
     return Annotated[str, Field(min_length=min_length, max_length=limit), AfterValidator(_no_nul)]
 
 
-def Int(column: InstrumentedAttribute, *, ge: int | None = None) -> Any:  # noqa: N802
-    """An integer `column` can hold on every database (`ge` narrows the lower bound).
+def Int(column: str, *, ge: int | None = None) -> Any:  # noqa: N802
+    """An integer that `column` ("table.column") holds on every database (`ge` narrows the lower
+    bound).
 
     Strict: JSON's true/false are not the integers 1/0 (pydantic's lax mode took them).
     """

@@ -11,7 +11,6 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.bounds import Config, Int, Json, Tags, Text
-from storage import models
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 # A metric value on the wire: a number, or "nan"/"inf"/"-inf" (JSON has no non-finite numbers).
@@ -30,7 +29,7 @@ class Health(BaseModel):
 class ExperimentCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: Text(models.Experiment.name, min_length=1)
+    name: Text("experiments.name", min_length=1)
     description: Text() | None = None
 
 
@@ -52,22 +51,22 @@ class ExperimentsPublic(BaseModel):
 class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    experiment: Text(models.Experiment.name, min_length=1) = "default"
+    experiment: Text("experiments.name", min_length=1) = "default"
     """experiment name; created when it does not exist"""
-    name: Text(models.Run.name) | None = None
+    name: Text("runs.name") | None = None
     config: Config = Field(default_factory=dict)
     tags: Tags = Field(default_factory=list)
     notes: Text() | None = None
-    seed: Int(models.Run.seed) | None = None
-    task: Text(models.Run.task) | None = None
-    method: Text(models.Run.method) | None = None
+    seed: Int("runs.seed") | None = None
+    task: Text("runs.task") | None = None
+    method: Text("runs.method") | None = None
     status: RunStatus = "queued"
 
 
 class RunUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: Text(models.Run.name) | None = None
+    name: Text("runs.name") | None = None
     tags: Tags | None = None
     notes: Text() | None = None
     status: RunStatus | None = None
@@ -135,7 +134,7 @@ class MetricsWritten(BaseModel):
 class MetricsRewind(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    after_step: Int(models.MetricChunk.step_max, ge=-1)
+    after_step: Int("metrics.step_max", ge=-1)
     """drop the run's points with a step greater than this (-1: all of them)"""
 
 
@@ -172,8 +171,8 @@ class MetricKeysPublic(BaseModel):
 class EventCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    kind: Text(models.Event.kind, min_length=1)
-    step: Int(models.Event.step, ge=0) | None = None
+    kind: Text("events.kind", min_length=1)
+    step: Int("events.step", ge=0) | None = None
     payload: Json() = Field(default_factory=dict)
 
 

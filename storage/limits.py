@@ -1,5 +1,8 @@
 """Bounds of stored values, read from the column definitions in storage.models (one source of truth).
 
+Columns are named as `"table.column"` (`max_length("runs.name")` → 200), so that the API can state
+the bounds of what it stores without knowing the ORM models.
+
 PostgreSQL enforces a column's type (VARCHAR(n) lengths, 32-bit INTEGER, no NUL in text) where
 SQLite stores anything; the API checks these bounds first, so a value is accepted or refused
 identically on both databases and never reaches the database as a 500.
@@ -13,7 +16,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from sqlalchemy import BigInteger, Integer, String
-from sqlalchemy.orm import InstrumentedAttribute
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
@@ -30,26 +32,32 @@ MAX_TAGS = 100
 MAX_TAG_LENGTH = 200
 
 
-def _column_type(attr: InstrumentedAttribute) -> Any:
-    return attr.property.columns[0].type
+def _column_type(column: str) -> Any:
+    from storage.models import Base  # here, not at the top: models is the heavier import
+
+    table, _, name = column.partition(".")
+    try:
+        return Base.metadata.tables[table].columns[name].type
+    except KeyError:
+        raise KeyError(f"no column {column!r} in the schema (give it as table.column)") from None
 
 
-def max_length(attr: InstrumentedAttribute) -> int:
-    """The length of a VARCHAR column (`max_length(models.Run.name)` → 200)."""
-    t = _column_type(attr)
+def max_length(column: str) -> int:
+    """The length of a VARCHAR column (`max_length("runs.name")` → 200)."""
+    t = _column_type(column)
     if not isinstance(t, String) or t.length is None:
         return MAX_TEXT_LENGTH
     return t.length
 
 
-def int_range(attr: InstrumentedAttribute) -> tuple[int, int]:
+def int_range(column: str) -> tuple[int, int]:
     """(min, max) of an integer column as PostgreSQL stores it (INTEGER is 32-bit there)."""
-    t = _column_type(attr)  # models.PK is BIGINT with a variant: SQLite's INTEGER is 64-bit too
+    t = _column_type(column)  # models.PK is BIGINT with a variant: SQLite's INTEGER is 64-bit too
     if isinstance(t, BigInteger):
         return INT64_MIN, INT64_MAX
     if isinstance(t, Integer):
         return INT32_MIN, INT32_MAX
-    raise TypeError(f"{attr} is not an integer column")
+    raise TypeError(f"{column} is not an integer column")
 
 
 def unstorable(value: str) -> str | None:

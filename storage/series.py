@@ -14,13 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from storage import models
 from storage.errors import BatchTooLarge, InvalidBatch
 from storage.limits import max_length, text_problem
 
 # One request or write_batch call carries at most this many points (HTTP 413 past it).
 MAX_BATCH_POINTS = 100_000
-MAX_KEY_LENGTH = max_length(models.MetricChunk.key)
+MAX_KEY_LENGTH = max_length("metrics.key")
 MAX_STEP = 2**63 - 1  # steps are int64
 
 _TEXT_VALUES = {

@@ -7,7 +7,6 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.bounds import Int, Json, Tags, Text
-from storage import models
 
 JobState = Literal["queued", "running", "cancelling", "succeeded", "failed", "cancelled"]
 
@@ -17,10 +16,10 @@ class JobCreate(BaseModel):
 
     config: Json() = Field(default_factory=dict)
     """a TrainConfig (GET /api/jobs/schema); omitted fields take the task preset's values"""
-    experiment: Text(models.Experiment.name, min_length=1) = "default"
-    name: Text(models.Run.name) | None = None
+    experiment: Text("experiments.name", min_length=1) = "default"
+    name: Text("runs.name") | None = None
     tags: Tags = Field(default_factory=list)
-    priority: Int(models.Job.priority) = 0
+    priority: Int("jobs.priority") = 0
     """higher runs first; equal priorities run in submission order"""
 
 
@@ -73,7 +72,7 @@ class LogsPublic(BaseModel):
 class SweepCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    preset: Text(models.Sweep.preset) | None = None
+    preset: Text("sweeps.preset") | None = None
     """a named preset (GET /api/sweeps/presets): table-1, table-2 or table-3"""
     base: Json() = Field(default_factory=dict)
     """config values shared by every job (laid over the preset's)"""
@@ -81,10 +80,10 @@ class SweepCreate(BaseModel):
     """field → values; the sweep is every combination that applies"""
     seeds: int = Field(4, ge=1, le=100)
     """with a preset: seeds 0 … seeds−1 (the paper averages over 4)"""
-    name: Text(models.Sweep.name) | None = None
-    experiment: Text(models.Experiment.name, min_length=1) | None = None
+    name: Text("sweeps.name") | None = None
+    experiment: Text("experiments.name", min_length=1) | None = None
     """experiment of the sweep's runs (default: the sweep's name or preset, made unique)"""
-    priority: Int(models.Job.priority) = 0
+    priority: Int("jobs.priority") = 0
 
 
 class SweepJob(BaseModel):

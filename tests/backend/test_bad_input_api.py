@@ -14,7 +14,6 @@ import pytest
 from fastapi.testclient import TestClient
 
 from backend.settings import Settings
-from storage import models
 from storage.limits import INT32_MAX, MAX_JSON_DEPTH, max_length
 
 MakeRun = Callable[..., dict[str, Any]]
@@ -98,9 +97,9 @@ def test_other_query_numbers_out_of_range_are_422(client: TestClient) -> None:
 BAD_RUNS = [
     ({"seed": 1e20}, "seed"),
     ({"seed": INT32_MAX + 1}, "seed"),  # runs.seed is a 32-bit INTEGER on PostgreSQL
-    ({"name": "n" * (max_length(models.Run.name) + 1)}, "name"),
-    ({"task": "t" * (max_length(models.Run.task) + 1)}, "task"),
-    ({"method": "m" * (max_length(models.Run.method) + 1)}, "method"),
+    ({"name": "n" * (max_length("runs.name") + 1)}, "name"),
+    ({"task": "t" * (max_length("runs.task") + 1)}, "task"),
+    ({"method": "m" * (max_length("runs.method") + 1)}, "method"),
     ({"experiment": "e" * 201}, "experiment"),
     ({"name": "a\x00b"}, "name"),
     ({"notes": "\x00"}, "notes"),
@@ -176,11 +175,11 @@ def test_nan_wall_time_is_422_naming_the_point(client: TestClient, make_run: Mak
 
 def test_event_and_artifact_text_fits_its_column(client: TestClient, make_run: MakeRun) -> None:
     rid = make_run()["id"]
-    kind = "k" * (max_length(models.Event.kind) + 1)  # 51: VARCHAR(50) on PostgreSQL
+    kind = "k" * (max_length("events.kind") + 1)  # 51: VARCHAR(50) on PostgreSQL
     assert_names(client.post(f"/api/runs/{rid}/events", json={"kind": kind}), "body", "kind")
     r = client.post(f"/api/runs/{rid}/events", json={"kind": "x", "step": 2**63})
     assert_names(r, "body", "step")
-    kind = "k" * (max_length(models.Artifact.kind) + 1)
+    kind = "k" * (max_length("artifacts.kind") + 1)
     r = client.post(
         f"/api/runs/{rid}/artifacts", files={"file": ("a", b"x")}, data={"kind": kind, "path": "a"}
     )

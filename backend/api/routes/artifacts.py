@@ -21,7 +21,6 @@ from backend.bounds import IdPath
 from backend.deps import SettingsDep, StoreDep
 from backend.errors import field_error
 from backend.schemas import ArtifactPublic, ArtifactsPublic
-from storage import models
 from storage.limits import json_problem, max_length
 from storage.series import MAX_STEP
 
@@ -85,7 +84,7 @@ def upload_artifact(
     # absent (the default); the schema says what the server does.
     kind: Annotated[
         str,
-        Form(max_length=max_length(models.Artifact.kind), description="empty or omitted: file"),
+        Form(max_length=max_length("artifacts.kind"), description="empty or omitted: file"),
     ] = "file",
     path: Annotated[
         str | None,
