@@ -20,7 +20,7 @@ from typing import Any
 
 import httpx
 
-from storage.sinks import CLIENT_HEADER
+from storage.protocol import CLIENT_HEADER
 
 REPO = Path(__file__).resolve().parents[1]
 # A developer's own database or token in the environment must not leak into a throwaway server:

@@ -137,7 +137,7 @@ def _value(text: str) -> Any:
 def _request(method: str, server: str, path: str, body: Any = None) -> Any:
     import httpx
 
-    from storage.sinks import CLIENT_HEADER
+    from storage.protocol import CLIENT_HEADER
 
     headers = {CLIENT_HEADER: "cli"}  # backend/security.py: writes without a JSON body need it
     if token := os.environ.get("ANYCOST_API_TOKEN"):

@@ -31,7 +31,7 @@ from starlette.datastructures import Headers
 from starlette.responses import JSONResponse
 
 from backend.settings import Settings
-from storage.sinks import CLIENT_HEADER
+from storage.protocol import CLIENT_HEADER
 
 WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})

@@ -10,16 +10,13 @@ import shutil
 import time
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 import httpx
 import orjson
 
+from storage import protocol
 from storage.errors import NotFound, StorageError, storage_full_reason
-
-# Sent on every request: the backend refuses writes that a cross-site page could send blind
-# (multipart, bodyless), and a page cannot add this header without a CORS preflight it never gets.
-CLIENT_HEADER = "X-Anycost-Client"
+from storage.protocol import CLIENT_HEADER, url
 
 
 class SinkUnavailable(StorageError):
@@ -86,7 +83,7 @@ class StoreSink:
 
 
 class HttpSink:
-    """Talks to the backend's REST API (http:// tracking URIs)."""
+    """Talks to the backend's REST API (http:// tracking URIs) at storage/protocol.py's paths."""
 
     def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0):
         headers = {CLIENT_HEADER: "tracker"}
@@ -95,31 +92,31 @@ class HttpSink:
         self.base = base_url.rstrip("/")
         self.client = httpx.Client(base_url=self.base, headers=headers, timeout=timeout)
 
-    def _call(self, method: str, url: str, **kw: Any) -> httpx.Response:
+    def _call(self, method: str, path: str, **kw: Any) -> httpx.Response:
         try:
-            r = self.client.request(method, url, **kw)
+            r = self.client.request(method, path, **kw)
         except httpx.TransportError as e:  # refused, reset, timed out: the server may come back
             raise SinkUnavailable(f"{self.base} unreachable: {e}") from e
         if r.status_code == 507:
-            raise SinkFull(f"{method} {url}: HTTP 507: {_detail(r)}")
+            raise SinkFull(f"{method} {path}: HTTP 507: {_detail(r)}")
         if r.status_code >= 500 or r.status_code in (408, 429, 503):
-            raise SinkUnavailable(f"{method} {url}: HTTP {r.status_code}")
+            raise SinkUnavailable(f"{method} {path}: HTTP {r.status_code}")
         if r.status_code == 404:
             raise NotFound(_detail(r))
         if r.status_code >= 400:
-            raise StorageError(f"{method} {url}: HTTP {r.status_code}: {_detail(r)}")
+            raise StorageError(f"{method} {path}: HTTP {r.status_code}: {_detail(r)}")
         return r
 
     def create_run(self, **fields: Any) -> dict:
-        return self._call("POST", "/api/runs", json=fields).json()
+        return self._call("POST", url(protocol.RUNS), json=fields).json()
 
     def get_run(self, run_id: int) -> dict:
-        return self._call("GET", f"/api/runs/{run_id}").json()
+        return self._call("GET", url(protocol.RUN, run_id=run_id)).json()
 
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
         r = self._call(
             "POST",
-            f"/api/runs/{run_id}/metrics",
+            url(protocol.RUN_METRICS, run_id=run_id),
             content=orjson.dumps(points),
             headers={"Content-Type": "application/json", "Idempotency-Key": batch_id},
         )
@@ -127,19 +124,19 @@ class HttpSink:
 
     def rewind_metrics(self, run_id: int, after_step: int) -> int:
         body = {"after_step": after_step}
-        r = self._call("POST", f"/api/runs/{run_id}/metrics/rewind", json=body)
+        r = self._call("POST", url(protocol.RUN_METRICS_REWIND, run_id=run_id), json=body)
         return int(r.json().get("discarded", 0))
 
     def log_params(self, run_id: int, params: dict) -> None:
-        self._call("POST", f"/api/runs/{run_id}/params", json={"params": params})
+        self._call("POST", url(protocol.RUN_PARAMS, run_id=run_id), json={"params": params})
 
     def set_status(self, run_id: int, status: str) -> None:
-        self._call("PATCH", f"/api/runs/{run_id}", json={"status": status})
+        self._call("PATCH", url(protocol.RUN, run_id=run_id), json={"status": status})
 
     def log_event(self, run_id: int, kind: str, payload: dict, step: int | None) -> None:
         self._call(
             "POST",
-            f"/api/runs/{run_id}/events",
+            url(protocol.RUN_EVENTS, run_id=run_id),
             json={"kind": kind, "payload": payload, "step": step},
         )
 
@@ -152,23 +149,25 @@ class HttpSink:
         with open(local_path, "rb") as f:
             files = {"file": (Path(path).name, f, "application/octet-stream")}
             return self._call(
-                "POST", f"/api/runs/{run_id}/artifacts", data=data, files=files
+                "POST", url(protocol.RUN_ARTIFACTS, run_id=run_id), data=data, files=files
             ).json()
 
     def list_artifacts(self, run_id: int, kind: str | None) -> list[dict]:
         params = {"kind": kind} if kind else {}
-        return self._call("GET", f"/api/runs/{run_id}/artifacts", params=params).json()["data"]
+        return self._call("GET", url(protocol.RUN_ARTIFACTS, run_id=run_id), params=params).json()[
+            "data"
+        ]
 
     def download_artifact(self, run_id: int, path: str, dest_dir: str) -> str:
         dest = Path(dest_dir) / path
         dest.parent.mkdir(parents=True, exist_ok=True)
-        url = f"/api/runs/{run_id}/files/{quote(path)}"
+        file_url = url(protocol.RUN_FILE, run_id=run_id, path=path)
         try:
-            with self.client.stream("GET", url) as r:
+            with self.client.stream("GET", file_url) as r:
                 if r.status_code == 404:
                     raise NotFound(f"artifact {path!r} of run {run_id} not found")
                 if r.status_code >= 400:
-                    raise StorageError(f"GET {url}: HTTP {r.status_code}")
+                    raise StorageError(f"GET {file_url}: HTTP {r.status_code}")
                 tmp = dest.with_name(dest.name + ".part")
                 with open(tmp, "wb") as f:
                     for chunk in r.iter_bytes(1 << 20):

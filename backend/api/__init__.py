@@ -18,9 +18,10 @@ from backend.api.routes import (
     viewers,
 )
 from backend.bounds import no_nul_in_query
+from storage.protocol import API_PREFIX
 
 # The token, Host and cross-site checks run before routing (backend/security.py).
-api_router = APIRouter(prefix="/api", dependencies=[Depends(no_nul_in_query)])
+api_router = APIRouter(prefix=API_PREFIX, dependencies=[Depends(no_nul_in_query)])
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (
     health,

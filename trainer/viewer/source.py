@@ -42,7 +42,7 @@ class RunSource:
         self.uri, self.run_id = redact_uri(tracking_uri), run_id  # self.uri: for messages only
         self._tmp: tempfile.TemporaryDirectory | None = None
         if tracking_uri.startswith(("http://", "https://")):
-            from storage.sinks import CLIENT_HEADER
+            from storage.protocol import CLIENT_HEADER
 
             headers = {CLIENT_HEADER: "viewer"}
             if token := os.environ.get("ANYCOST_API_TOKEN"):  # ANYCOST_AUTH=all: reads need it

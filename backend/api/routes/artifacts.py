@@ -22,9 +22,10 @@ from backend.deps import SettingsDep, StoreDep
 from backend.errors import field_error
 from backend.schemas import ArtifactPublic, ArtifactsPublic
 from storage.limits import json_problem, max_length
+from storage.protocol import RUN_ARTIFACTS, RUN_FILE
 from storage.series import MAX_STEP
 
-router = APIRouter(prefix="/runs/{run_id}", tags=["artifacts"])
+router = APIRouter(tags=["artifacts"])
 
 # What trainer/checkpoint.py and trainer/viewer (rollout.py, source.py) read back.
 TRAINER_KINDS = frozenset({"checkpoint", "rollout-states"})
@@ -73,7 +74,7 @@ def _refuse_trainer_files(store: StoreDep, run_id: int, kind: str, relpath: str)
         ))  # fmt: skip
 
 
-@router.post("/artifacts", status_code=status.HTTP_201_CREATED)
+@router.post(RUN_ARTIFACTS, status_code=status.HTTP_201_CREATED)
 def upload_artifact(
     run_id: IdPath,
     request: Request,
@@ -102,21 +103,21 @@ def upload_artifact(
     return ArtifactPublic(**artifact.to_dict())
 
 
-@router.get("/artifacts")
+@router.get(RUN_ARTIFACTS)
 def list_artifacts(run_id: IdPath, store: StoreDep, kind: str | None = None) -> ArtifactsPublic:
     """A run's artifacts, sorted by step."""
     data = [ArtifactPublic(**a.to_dict()) for a in store.list_artifacts(run_id, kind=kind)]
     return ArtifactsPublic(data=data)
 
 
-@router.get("/artifacts/{artifact_id}", response_class=FileResponse)
+@router.get(RUN_ARTIFACTS + "/{artifact_id}", response_class=FileResponse)
 def download_artifact(run_id: IdPath, artifact_id: IdPath, store: StoreDep) -> FileResponse:
     """Download an artifact by id."""
     artifact = store.get_artifact(run_id, artifact_id)
     return _file(store.artifact_file(run_id, artifact.path))
 
 
-@router.get("/files/{path:path}", response_class=FileResponse)
+@router.get(RUN_FILE, response_class=FileResponse)
 def download_file(run_id: IdPath, path: str, store: StoreDep) -> FileResponse:
     """Download a file of the run's directory by relative path (400 if it leaves the directory)."""
     return _file(store.artifact_file(run_id, path))

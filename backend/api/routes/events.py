@@ -7,18 +7,19 @@ from fastapi import APIRouter, status
 from backend.bounds import IdPath, IdQuery
 from backend.deps import StoreDep
 from backend.schemas import EventCreate, EventPublic, EventsPublic
+from storage.protocol import RUN_EVENTS
 
-router = APIRouter(prefix="/runs/{run_id}/events", tags=["events"])
+router = APIRouter(tags=["events"])
 
 
-@router.post("", status_code=status.HTTP_201_CREATED)
+@router.post(RUN_EVENTS, status_code=status.HTTP_201_CREATED)
 def log_event(run_id: IdPath, body: EventCreate, store: StoreDep) -> EventPublic:
     """Record a structured event."""
     event = store.log_event(run_id, body.kind, body.payload, body.step)
     return EventPublic(**event.to_dict())
 
 
-@router.get("")
+@router.get(RUN_EVENTS)
 def list_events(
     run_id: IdPath,
     store: StoreDep,

@@ -29,6 +29,7 @@ from backend.schemas import (
     RunSeriesPublic,
 )
 from storage import MAX_BATCH_POINTS, NotFound, Store
+from storage.protocol import RUN_METRICS, RUN_METRICS_REWIND
 from storage.series import MAX_STEP
 
 router = APIRouter(tags=["metrics"])
@@ -85,7 +86,7 @@ def _parse_and_write(store: Store, run_id: int, body: bytes, batch_id: str | Non
 
 
 @router.post(
-    "/runs/{run_id}/metrics",
+    RUN_METRICS,
     openapi_extra={
         "requestBody": {
             "required": True,
@@ -115,14 +116,14 @@ async def write_metrics(
     return MetricsWritten(written=written)
 
 
-@router.post("/runs/{run_id}/metrics/rewind")
+@router.post(RUN_METRICS_REWIND)
 def rewind_metrics(run_id: IdPath, body: MetricsRewind, store: StoreDep) -> MetricsRewound:
     """Drop the run's points after a step, for a trainer resumed from its checkpoint there: it
     logs those steps again, so each is stored once. Live streams get a `resync` event."""
     return MetricsRewound(discarded=store.rewind_metrics(run_id, body.after_step))
 
 
-@router.get("/runs/{run_id}/metrics", response_model=RunSeriesPublic)
+@router.get(RUN_METRICS, response_model=RunSeriesPublic)
 def read_run_metrics(
     run_id: IdPath,
     store: StoreDep,

@@ -25,6 +25,7 @@ from backend.deps import SettingsDep, StoreDep
 from backend.errors import field_error
 from backend.rerun_viewer import ViewerUnavailable, viewer_for
 from storage import Store
+from storage.protocol import RUN_FILE, url
 
 router = APIRouter(prefix="/rerun", tags=["rerun"])
 
@@ -127,14 +128,14 @@ def run_recordings(run_id: IdPath, request: Request, store: StoreDep) -> RunReco
     recordings = []
     for kind in ("rerun-rollout", "rerun-training"):
         for a in store.list_artifacts(run_id, kind=kind):
-            url = _absolute(request, _rrd_path(run_id, a.path))
+            rrd = _absolute(request, _rrd_path(run_id, a.path))
             recordings.append(
                 RecordingPublic(
                     path=a.path,
                     kind=a.kind,
                     step=a.step,
-                    url=url,
-                    viewer_url=viewer_url(request, url),
+                    url=rrd,
+                    viewer_url=viewer_url(request, rrd),
                     metadata=dict(a.metadata or {}),
                 )  # fmt: skip
             )
@@ -143,7 +144,7 @@ def run_recordings(run_id: IdPath, request: Request, store: StoreDep) -> RunReco
             path=a.path,
             step=a.step,
             metadata=dict(a.metadata or {}),
-            url=f"/api/runs/{run_id}/files/{quote(a.path)}",
+            url=url(RUN_FILE, run_id=run_id, path=a.path),
         )  # fmt: skip
         for a in store.list_artifacts(run_id, kind="lambda-heatmap")
     ]

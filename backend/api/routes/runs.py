@@ -17,8 +17,9 @@ from backend.schemas import (
     RunUpdate,
 )
 from storage import Store
+from storage.protocol import RUN, RUN_PARAMS, RUNS
 
-router = APIRouter(prefix="/runs", tags=["runs"])
+router = APIRouter(tags=["runs"])  # paths: storage/protocol.py, which the tracker calls
 
 
 def run_detail(store: Store, run_id: int) -> RunDetail:
@@ -28,14 +29,14 @@ def run_detail(store: Store, run_id: int) -> RunDetail:
     )
 
 
-@router.post("", status_code=status.HTTP_201_CREATED)
+@router.post(RUNS, status_code=status.HTTP_201_CREATED)
 def create_run(body: RunCreate, store: StoreDep) -> RunPublic:
     """Create a run (its config is also stored flattened as params)."""
     run = store.create_run(**body.model_dump())
     return RunPublic(**run.to_dict())
 
 
-@router.get("")
+@router.get(RUNS)
 def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
     """Runs matching the filters, each with the latest value of every metric."""
     runs, count = store.list_runs(**filters.store_kwargs())
@@ -44,13 +45,13 @@ def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
     return RunsPublic(data=data, count=count)
 
 
-@router.get("/{run_id}")
+@router.get(RUN)
 def get_run(run_id: IdPath, store: StoreDep) -> RunDetail:
     """One run with its params and metric summary."""
     return run_detail(store, run_id)
 
 
-@router.patch("/{run_id}")
+@router.patch(RUN)
 def update_run(run_id: IdPath, body: RunUpdate, store: StoreDep) -> RunDetail:
     """Change a run's name, tags, notes or status."""
     store.update_run(run_id, tags=body.tags, notes=body.notes, name=body.name)
@@ -59,21 +60,21 @@ def update_run(run_id: IdPath, body: RunUpdate, store: StoreDep) -> RunDetail:
     return run_detail(store, run_id)
 
 
-@router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT)
+@router.delete(RUN, status_code=status.HTTP_204_NO_CONTENT)
 def delete_run(run_id: IdPath, store: StoreDep) -> Response:
     """Delete a run with its metrics, params, events and artifact files."""
     store.delete_run(run_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.post("/{run_id}/params")
+@router.post(RUN_PARAMS)
 def log_params(run_id: IdPath, body: ParamsIn, store: StoreDep) -> ParamsPublic:
     """Add or overwrite params (nested dicts flattened with '.')."""
     store.log_params(run_id, body.params)
     return ParamsPublic(params=store.get_params(run_id))
 
 
-@router.get("/{run_id}/params")
+@router.get(RUN_PARAMS)
 def get_params(run_id: IdPath, store: StoreDep) -> ParamsPublic:
     """A run's params as stored (text values)."""
     return ParamsPublic(params=store.get_params(run_id))
