@@ -14,21 +14,12 @@ import types
 import typing
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from pydantic import ValidationError
 
+from storage.cli import Parser, fail
 from trainer.config import TrainConfig, error_message, field_docs
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        fail(message)
-
-
-def fail(message: str) -> NoReturn:
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
 
 
 def _option(name: str) -> str:
@@ -65,7 +56,10 @@ def _range(field: Any) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m trainer", description="Train a value-constrained MPO agent.")
+    # named=False: `error: …` lines, which the backend reads from a job's log
+    p = Parser(
+        prog="python -m trainer", description="Train a value-constrained MPO agent.", named=False
+    )
     docs = field_docs()
     for name, field in TrainConfig.model_fields.items():
         default = field.default

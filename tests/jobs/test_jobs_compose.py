@@ -15,7 +15,7 @@ import jsonschema
 import pytest
 import yaml
 
-from backend import cli, jobs_cli
+from backend import cli
 
 HERE = Path(__file__).parent
 REPO = HERE.parents[1]
@@ -66,9 +66,8 @@ def test_every_anycost_command_is_a_real_subcommand(compose: dict[str, Any]) -> 
     for name, svc in services.items():
         command = svc["command"]
         assert command[0] in subcommands, f"{name}: `anycost {command[0]}` does not exist"
-        parser = jobs_cli.build_parser() if command[0] in jobs_cli.COMMANDS else cli.build_parser()
         try:
-            parser.parse_args(command)
+            cli.build_parser().parse_args(command)
         except SystemExit as e:
             pytest.fail(f"{name}: `anycost {' '.join(command)}` does not parse (exit {e.code})")
 

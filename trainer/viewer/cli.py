@@ -18,23 +18,18 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+
+from storage.cli import Parser, fail
 
 FRAME_S = 1 / 60  # the serving loop's period; viser sends at most ~60 updates/s anyway
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        fail(message)
-
-
-def fail(message: str) -> NoReturn:
-    print(f"error: {message}", file=sys.stderr, flush=True)
-    raise SystemExit(2)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="anycost view", description="Replay a rollout or run a policy live in viser.")
+    p = Parser(
+        prog="anycost view",
+        description="Replay a rollout or run a policy live in viser.",
+        named=False,
+    )  # `error: …` lines, which the backend reads from a viewer's log
     p.add_argument("--run", type=int, required=True, help="run id")
     p.add_argument("--mode", choices=("replay", "live"), default="live")
     p.add_argument("--checkpoint", help="checkpoint file or artifact path (default: the latest)")

@@ -1,14 +1,9 @@
-"""`anycost submit`, `anycost sweep` and `anycost worker`.
+"""`anycost submit` and `anycost sweep`: queue jobs on a running server over HTTP.
 
-`submit` and `sweep` talk to a running server over HTTP (--server, or ANYCOST_SERVER; default
-http://127.0.0.1:8000; ANYCOST_API_TOKEN is sent when set). Their config options are the
-trainer's own (`anycost submit --task cartpole-swingup --method constrained --steps 300`), parsed
-by the trainer's parser and validated again by the server, whose 422 comes back as one line per
-field. `worker` runs queued jobs from the database without serving the API: the process that
-docker-compose starts beside a backend whose own executor is off.
-
-Errors are one line on stderr: exit code 2 for a bad request, 1 when the server cannot be
-reached or a waited-for job did not succeed.
+The server is --server, or ANYCOST_SERVER (default http://127.0.0.1:8000); ANYCOST_API_TOKEN is
+sent when set. The config options are the trainer's own (`anycost submit --task cartpole-swingup
+--method constrained --steps 300`), parsed by the trainer's parser and validated again by the
+server, whose 422 comes back as one line per field.
 """
 
 from __future__ import annotations
@@ -16,47 +11,24 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
-import threading
 import time
 from collections.abc import Sequence
-from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
-COMMANDS = ("submit", "sweep", "worker")
+from backend.cli import CliError
+
 DEFAULT_SERVER = "http://127.0.0.1:8000"
 ENDED = ("succeeded", "failed", "cancelled")
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-class CliError(Exception):
-    def __init__(self, message: str, code: int = 2):
-        super().__init__(message)
-        self.code = code
-
-
-def add_commands(sub: Any) -> None:
-    """Register the three commands on `anycost`'s subparsers (for its --help)."""
-    for name, text in HELP.items():
-        sub.add_parser(name, help=text, add_help=False)
-
-
 HELP = {
     "submit": "queue a training job on a running server (options: those of `anycost train`)",
     "sweep": "queue a sweep: a grid or a preset (table-1, table-2, table-3) on a running server",
-    "worker": "run queued jobs from the database (beside a server whose executor is off)",
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="anycost")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in ("submit", "sweep"):
+def add_commands(sub: Any) -> None:
+    """Register `submit` and `sweep` on `anycost`'s subparsers."""
+    for name, run in (("submit", submit), ("sweep", sweep)):
         # no abbreviations: `--seed 0` is the trainer's option, not a prefix of `--seeds`
         p = sub.add_parser(
             name, help=HELP[name], allow_abbrev=False,
@@ -66,25 +38,21 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--experiment", help="experiment of the run(s)")
         p.add_argument("--priority", type=int, default=0, help="higher runs first")
         p.add_argument("--json", action="store_true", help="print the server's JSON answer")
-    submit = sub.choices["submit"]
-    submit.add_argument("--job-name", help="the run's name")
-    submit.add_argument("--wait", action="store_true", help="follow the job until it ends")
-    sweep = sub.choices["sweep"]
-    sweep.add_argument("--preset", help="table-1, table-2 or table-3 (--list-presets)")
-    sweep.add_argument("--seeds", type=int, default=4, help="seeds per preset combination")
-    sweep.add_argument(
+        p.set_defaults(run=run, takes_config_options=True)
+    submit_parser = sub.choices["submit"]
+    submit_parser.add_argument("--job-name", help="the run's name")
+    submit_parser.add_argument("--wait", action="store_true", help="follow the job until it ends")
+    sweep_parser = sub.choices["sweep"]
+    sweep_parser.add_argument("--preset", help="table-1, table-2 or table-3 (--list-presets)")
+    sweep_parser.add_argument("--seeds", type=int, default=4, help="seeds per preset combination")
+    sweep_parser.add_argument(
         "--grid", action="append", default=[], metavar="FIELD=V1,V2",
         help="values of one field (repeatable), e.g. --grid alpha=3e-3,1e-3",
     )  # fmt: skip
-    sweep.add_argument("--sweep-name", help="the sweep's name")
-    sweep.add_argument("--list-presets", action="store_true", help="show the presets and exit")
-
-    worker = sub.add_parser("worker", help=HELP["worker"], allow_abbrev=False)
-    worker.add_argument("--executor", choices=("local", "ray"), help="default: ANYCOST_EXECUTOR")
-    worker.add_argument("--max-jobs", type=int, help="jobs at once (default: ANYCOST_MAX_JOBS)")
-    worker.add_argument("--data-dir", type=Path, help="data directory (default ./data)")
-    worker.add_argument("--database-url", help="database (default sqlite:///<data-dir>/anycost.db)")
-    return parser
+    sweep_parser.add_argument("--sweep-name", help="the sweep's name")
+    sweep_parser.add_argument(
+        "--list-presets", action="store_true", help="show the presets and exit"
+    )
 
 
 # ---- config options and grid values ---------------------------------------------------------
@@ -139,7 +107,7 @@ def _request(method: str, server: str, path: str, body: Any = None) -> Any:
 
     from storage.protocol import CLIENT_HEADER
 
-    headers = {CLIENT_HEADER: "cli"}  # backend/security.py: writes without a JSON body need it
+    headers = {CLIENT_HEADER: "cli"}  # backend/api/security.py: bodyless writes need it
     if token := os.environ.get("ANYCOST_API_TOKEN"):
         headers["Authorization"] = f"Bearer {token}"
     try:
@@ -212,62 +180,3 @@ def sweep(args: argparse.Namespace, options: Sequence[str]) -> int:
     else:
         print(f"sweep {sw['id']}: {len(sw['jobs'])} jobs queued ({sw['dropped']} combinations dropped as inapplicable or repeated)")  # fmt: skip
     return 0
-
-
-def worker(args: argparse.Namespace) -> int:
-    from pydantic import ValidationError
-
-    from backend.jobs.scheduler import build_scheduler
-    from backend.settings import Settings
-    from storage import Store, migrate
-
-    given = {
-        "data_dir": args.data_dir,
-        "database_url": args.database_url,
-        "max_jobs": args.max_jobs,
-    }
-    try:
-        settings = Settings(**{k: v for k, v in given.items() if v is not None})
-    except ValidationError as e:
-        err = e.errors()[0]
-        raise CliError(f"invalid setting {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
-    kind = args.executor or (settings.executor if settings.executor != "off" else "local")
-    try:
-        settings.data_dir.mkdir(parents=True, exist_ok=True)
-        migrate.upgrade(settings.database_url)
-    except Exception as e:  # noqa: BLE001 - a bad URL or path: one line
-        raise CliError(f"cannot open the database {settings.database_url}: {str(e).splitlines()[0]}") from None  # fmt: skip
-    store = Store(settings.database_url, settings.data_dir)
-    scheduler = build_scheduler(settings, store, executor=kind)
-    assert scheduler is not None
-    stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
-    scheduler.start()
-    print(f"anycost worker {scheduler.worker_id}: {kind} executor, up to {settings.max_jobs} jobs", flush=True)  # fmt: skip
-    stop.wait()
-    print("anycost worker: stopping (running jobs checkpoint and go back to the queue)", flush=True)
-    scheduler.stop()
-    store.close()
-    return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    import logging
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args, rest = build_parser().parse_known_args(argv)
-    try:
-        if args.command == "worker":
-            if rest:
-                raise CliError(f"unrecognized arguments: {' '.join(rest)}")
-            logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-            return worker(args)
-        return submit(args, rest) if args.command == "submit" else sweep(args, rest)
-    except CliError as e:
-        print(f"anycost {args.command}: error: {e}", file=sys.stderr)
-        return e.code
-
-
-if __name__ == "__main__":
-    sys.exit(main())
