@@ -7,14 +7,13 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
-from backend import errors, security
-from backend.api import api_router
+from backend.api import api_router, errors, security
+from backend.api.frontend import mount_frontend
 from backend.api.routes.health import VERSION
-from backend.frontend import mount_frontend
+from backend.api.warmup import warm_routes
 from backend.jobs.runtime import JobsRuntime
-from backend.live import LiveHub
+from backend.services.live import LiveHub
 from backend.settings import Settings
-from backend.warmup import warm_routes
 from storage import Store
 
 

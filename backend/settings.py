@@ -33,7 +33,7 @@ class Settings(BaseSettings):
     """TCP port (0 picks a free one)"""
     api_token: str | None = None
     """when set, requests need `Authorization: Bearer <token>`: writes, and reads too with
-    auth=all (backend/security.py)"""
+    auth=all (backend/api/security.py)"""
     auth: Literal["writes", "all"] | None = None
     """with a token: which requests under /api need it, `writes` or `all` (default: all)"""
     allowed_hosts: str = ""
@@ -55,7 +55,7 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
     """largest metrics request body accepted, in bytes (413 beyond it)"""
     max_viewers: int = Field(4, ge=1)
-    """viser viewers (backend/viewers.py) running at once; 429 beyond it (ANYCOST_MAX_VIEWERS)"""
+    """viser viewers (backend/services/viewers.py) running at once; 429 beyond it (ANYCOST_MAX_VIEWERS)"""
 
     # -- jobs (backend/jobs) ------------------------------------------------------------------
     executor: Literal["local", "ray", "off"] = "local"

@@ -34,8 +34,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
-
-from backend.devserver import ServerProcess
+from harness import ServerProcess  # bench/ is on sys.path when this file runs as a script
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"

@@ -51,7 +51,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # run as a script: bench/ is on sys.path, the repository is not
     sys.path.insert(0, str(REPO))
 
-from backend.devserver import ServerProcess  # noqa: E402
+from harness import ServerProcess  # noqa: E402  (bench/harness.py: the tests' server harness)
 
 SEED = 13  # fixed, so a failure in CI reproduces with the same requests
 PG_ENV = "ANYCOST_TEST_POSTGRES_URL"

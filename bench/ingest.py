@@ -38,8 +38,8 @@ import httpx
 import mlflow_peer  # bench/ is on sys.path when this file runs as a script
 import numpy as np
 import orjson
+from harness import ServerProcess, free_port
 
-from backend.devserver import ServerProcess, free_port
 from storage import MAX_BATCH_POINTS, Store
 from storage.migrate import upgrade
 from storage.tracker import Tracker

@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from backend.devserver import wait_healthy
+from harness import wait_healthy
 
 HERE = Path(__file__).resolve().parent
 VENV = HERE / ".peers" / "mlflow-venv"

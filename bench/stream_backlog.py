@@ -18,15 +18,12 @@ from __future__ import annotations
 import argparse
 import json
 import socket
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import httpx
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from backend.devserver import ServerProcess  # noqa: E402
+from harness import ServerProcess  # bench/ is on sys.path when this file runs as a script
 
 
 def rss_mb(pid: int) -> float:

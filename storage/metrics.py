@@ -133,7 +133,7 @@ def rewind(conn: Connection, run_id: int, after_step: int) -> tuple[int, list[st
     Chunks that straddle the step are rewritten in place (same id), those wholly after it are
     deleted, and the summary rows of the touched keys are computed again from what is left. A
     cached series of another process notices through latest_metrics.count (see `_load`); live
-    subscribers through the `rewind` event recorded here (backend/live.py makes it a resync).
+    subscribers through the `rewind` event recorded here (backend/services/live.py makes it a resync).
     """
     if conn.execute(select(models.Run.id).where(models.Run.id == run_id)).first() is None:
         raise NotFound(f"run {run_id} not found")

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 from sqlalchemy.engine import make_url
+from support.server import ServerProcess
 
-from backend.devserver import ServerProcess
 from storage import Store
 from storage.migrate import upgrade
 

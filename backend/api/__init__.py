@@ -1,7 +1,8 @@
-"""The HTTP API under /api: one router per resource (backend/security.py guards them all)."""
+"""The HTTP API under /api: one router per resource (backend/api/security.py guards them all)."""
 
 from fastapi import APIRouter, Depends
 
+from backend.api.bounds import no_nul_in_query
 from backend.api.routes import (
     artifacts,
     events,
@@ -17,10 +18,9 @@ from backend.api.routes import (
     tasks,
     viewers,
 )
-from backend.bounds import no_nul_in_query
 from storage.protocol import API_PREFIX
 
-# The token, Host and cross-site checks run before routing (backend/security.py).
+# The token, Host and cross-site checks run before routing (backend/api/security.py).
 api_router = APIRouter(prefix=API_PREFIX, dependencies=[Depends(no_nul_in_query)])
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (

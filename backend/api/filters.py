@@ -8,8 +8,8 @@ from typing import Annotated, Any
 from fastapi import Depends, Query, Request
 from fastapi.exceptions import RequestValidationError
 
-from backend.bounds import IdQuery, Offset, parse_ids
-from backend.errors import field_error
+from backend.api.bounds import IdQuery, Offset, parse_ids
+from backend.api.errors import field_error
 from storage import RUN_STATUSES
 from storage.store import ORDERABLE
 

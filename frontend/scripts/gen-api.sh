@@ -3,7 +3,7 @@
 #   frontend/openapi.json      <- create_app().openapi() (needs the Python env: uv)
 #   frontend/src/api/schema.d.ts <- openapi-typescript openapi.json
 # Both outputs are committed, so `npm run build` never needs Python. Run this after changing
-# backend/schemas.py or a route, and commit the result.
+# backend/api/schemas/ or a route, and commit the result.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 repo="$(cd "$here/.." && pwd)"

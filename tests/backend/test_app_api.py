@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from fastapi.testclient import TestClient
+from support.server import local_client
 
-from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 

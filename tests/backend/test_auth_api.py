@@ -9,8 +9,8 @@ from collections.abc import Callable, Iterator
 import httpx
 import pytest
 from fastapi.testclient import TestClient
+from support.server import ServerProcess, local_client
 
-from backend.devserver import ServerProcess, local_client
 from backend.main import create_app
 from backend.settings import Settings
 

@@ -6,7 +6,6 @@ read-only; SQLite's database lives on it too, PostgreSQL's on its own server.
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -18,6 +17,7 @@ import uvicorn
 from fastapi.testclient import TestClient
 from fsfaults import SmallDisk, small_disk
 from sqlalchemy import update
+from support.server import free_port
 
 from backend.main import create_app
 from backend.settings import Settings
@@ -130,12 +130,6 @@ def test_a_deleted_runs_id_and_artifact_ids_are_never_reused(client: TestClient)
     assert upload(client, new, "new.bin").json()["id"] > art
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_an_unhandled_error_is_a_500_and_the_connection_survives(settings: Settings) -> None:
     app = create_app(settings)
 
@@ -145,7 +139,7 @@ def test_an_unhandled_error_is_a_500_and_the_connection_survives(settings: Setti
     app.add_api_route("/api/test-boom", boom)
     app.router.routes.insert(0, app.router.routes.pop())  # before the dashboard's catch-all
     server = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=_free_port(), log_level="critical")
+        uvicorn.Config(app, host="127.0.0.1", port=free_port(), log_level="critical")
     )
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()

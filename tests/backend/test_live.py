@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backend.live import LiveHub, Message
+from backend.services.live import LiveHub, Message
 from storage import Store
 
 

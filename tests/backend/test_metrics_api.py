@@ -9,8 +9,8 @@ from collections.abc import Callable
 from typing import Any
 
 from fastapi.testclient import TestClient
+from support.server import local_client
 
-from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 from storage import MAX_BATCH_POINTS

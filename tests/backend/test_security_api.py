@@ -10,8 +10,8 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from fastapi.testclient import TestClient
+from support.server import CLIENT_HEADERS, ServerProcess
 
-from backend.devserver import CLIENT_HEADERS, ServerProcess
 from backend.main import create_app
 from backend.settings import Settings
 

@@ -16,8 +16,7 @@ import pytest
 # tests/ has no __init__.py: pytest puts this folder on sys.path (rootdir-relative imports).
 from dashboard_seed import seed_all
 from dashhelpers import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, Dashboard, serve  # noqa: F401
-
-from backend.devserver import CLIENT_HEADERS
+from support.server import CLIENT_HEADERS
 
 
 @pytest.fixture(scope="session")

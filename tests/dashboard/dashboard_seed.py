@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
-
-from backend.devserver import CLIENT_HEADERS
+from support.server import CLIENT_HEADERS
 
 STEPS = 20_000
 EVAL_EVERY = 2_000

@@ -14,8 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 from dashboard_seed import SeededRun
-
-from backend.devserver import ServerProcess
+from support.server import ServerProcess
 
 REPO = Path(__file__).resolve().parents[2]
 DIST = REPO / "frontend" / "dist"

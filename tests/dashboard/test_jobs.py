@@ -13,8 +13,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from dashhelpers import serve
-
-from backend.devserver import CLIENT_HEADERS
+from support.server import CLIENT_HEADERS
 
 pytestmark = pytest.mark.timeout(120)
 

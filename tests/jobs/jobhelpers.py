@@ -1,18 +1,17 @@
 """Helpers of the jobs tests: tiny training configs, settings for an app whose scheduler runs
-real trainer processes on a migrated SQLite store in a tmp dir, and waiting helpers."""
+real trainer processes on a migrated SQLite store in a tmp dir, and waiting helpers (which take
+a TestClient or a `support.server.ServerProcess`'s client alike)."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import httpx
 from fastapi.testclient import TestClient
 
-from backend.devserver import CLIENT_HEADERS, ServerProcess
 from backend.settings import Settings
 from storage import migrate
 
@@ -99,22 +98,3 @@ def wait_step(client: TestClient | httpx.Client, job_id: int, step: int, timeout
         timeout,
         f"job {job_id} to reach step {step}",
     )
-
-
-@dataclass  # re-generated __init__ so that __post_init__ runs
-class Server(ServerProcess):
-    """An `anycost serve` subprocess on a free loopback port; `client` speaks to it (the same
-    interface as a TestClient, so the helpers above work on both)."""
-
-    def __post_init__(self) -> None:
-        self.client = httpx.Client(base_url=self.url, headers=CLIENT_HEADERS, timeout=30)
-
-    def stop(self, grace: float = 40) -> None:
-        # 40 s: the server's own shutdown first SIGTERMs its trainers and waits for them
-        self.client.close()
-        super().stop(grace)
-
-
-def start_server(data_dir: Path, env: dict[str, str], timeout: float = 60) -> Server:
-    """Start `anycost serve` with `env` added; returns once /api/health answers."""
-    return Server.start(data_dir, env=env, timeout=timeout)

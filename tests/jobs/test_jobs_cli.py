@@ -9,7 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from jobhelpers import REPO, start_server, tiny, wait_for
+from jobhelpers import REPO, tiny, wait_for
+from support.server import ServerProcess
 
 from backend.jobs.command import config_args
 
@@ -31,7 +32,7 @@ def test_bad_requests_are_one_line_and_exit_2(tmp_path: Path) -> None:
 
 def test_worker_runs_what_submit_and_sweep_queue(tmp_path: Path) -> None:
     data = tmp_path / "data"
-    server = start_server(data, {"ANYCOST_EXECUTOR": "off"})
+    server = ServerProcess.start(data, env={"ANYCOST_EXECUTOR": "off"})
     worker = None
     try:
         url = server.url

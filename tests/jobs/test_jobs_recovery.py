@@ -10,7 +10,8 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from jobhelpers import job_of, long_job, start_server, wait_for, wait_state, wait_step
+from jobhelpers import job_of, long_job, wait_for, wait_state, wait_step
+from support.server import ServerProcess
 
 from backend.jobs.local import pid_alive
 
@@ -34,7 +35,7 @@ def _last_checkpoint(client, run_id: int) -> int:  # noqa: ANN001
 
 def test_sigkill_with_two_running_jobs_then_restart_resumes_both(tmp_path: Path) -> None:
     data = tmp_path / "data"
-    first = start_server(data, ENV)
+    first = ServerProcess.start(data, env=ENV)
     try:
         ids = [first.client.post("/api/jobs", json={"config": long_job(seed=s)}).json()["id"] for s in (0, 1)]  # fmt: skip
         for i in ids:
@@ -50,7 +51,7 @@ def test_sigkill_with_two_running_jobs_then_restart_resumes_both(tmp_path: Path)
 
     # no orphans: both trainers got SIGTERM when their parent died, checkpointed, exited
     wait_for(lambda: not any(pid_alive(p) for p in pids), 40, "the trainers to exit")
-    second = start_server(data, ENV)
+    second = ServerProcess.start(data, env=ENV)
     try:
         c = second.client
         runs = {j["id"]: j["run_id"] for j in jobs}

@@ -11,7 +11,8 @@ import socket
 from pathlib import Path
 
 import pytest
-from jobhelpers import start_server, tiny, wait_for, wait_state, wait_step
+from jobhelpers import tiny, wait_for, wait_state, wait_step
+from support.server import ServerProcess
 
 from backend.jobs.command import TrainerTarget
 from backend.jobs.local import LocalExecutor, pid_alive
@@ -55,15 +56,15 @@ def _kill_server_mid_job(server, job_id: int, at_step: int) -> int:  # noqa: ANN
 
 def test_job_resumes_from_its_checkpoint_after_two_server_sigkills(tmp_path: Path) -> None:
     data = tmp_path / "data"
-    server = start_server(data, ENV)
+    server = ServerProcess.start(data, env=ENV)
     job_id = server.client.post("/api/jobs", json={"config": JOB}).json()["id"]
     first_stop = _kill_server_mid_job(server, job_id, 25)
 
-    server = start_server(data, ENV)
+    server = ServerProcess.start(data, env=ENV)
     second_stop = _kill_server_mid_job(server, job_id, first_stop + 25)
     assert second_stop > first_stop
 
-    server = start_server(data, ENV)
+    server = ServerProcess.start(data, env=ENV)
     try:
         c = server.client
         done = wait_state(c, job_id, ("succeeded", "failed", "cancelled"), timeout=150)

@@ -4,7 +4,6 @@ conftest.py, so tests import from here rather than from "conftest")."""
 from __future__ import annotations
 
 import io
-import socket
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -16,8 +15,6 @@ from chromium import CHROMIUM, CHROMIUM_ARGS
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
 from trainer.loop import Trainer
-
-REPO = Path(__file__).resolve().parents[2]
 
 # Small networks and short evaluation episodes (as in tests/trainer/test_smoke.py): two
 # evaluations during training and one at the end, each recorded.
@@ -31,12 +28,6 @@ HEATMAP_SHAPE = (9, 7)
 
 
 @dataclass
-class Server:
-    url: str
-    data: Path
-
-
-@dataclass
 class RecordedRun:
     run_id: int
     cfg: TrainConfig
@@ -45,12 +36,6 @@ class RecordedRun:
 
     def files(self, kind: str) -> list[dict]:
         return [a for a in self.artifacts if a["kind"] == kind]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def train_recorded(url: str, spill: Path, **kw) -> RecordedRun:

@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
-from rerun_helpers import HEATMAP_SHAPE, RecordedRun, Server
+from rerun_helpers import HEATMAP_SHAPE, RecordedRun
+from support.server import ServerProcess
 
 from trainer.recording import scene
 from trainer.tasks import make_env
@@ -22,7 +23,7 @@ from trainer.tasks import make_env
 RERUN_CLI = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "rerun"
 
 
-def _download(server: Server, run_id: int, path: str, dest: Path) -> Path:
+def _download(server: ServerProcess, run_id: int, path: str, dest: Path) -> Path:
     r = httpx.get(f"{server.url}/api/rerun/runs/{run_id}/rrd/{path}", timeout=30)
     r.raise_for_status()
     out = dest / Path(path).name
@@ -50,7 +51,7 @@ def _column(batches: list, name: str) -> list:
 
 
 @pytest.fixture(scope="module")
-def rollout(recorded: RecordedRun, server: Server, tmp_path_factory) -> dict:
+def rollout(recorded: RecordedRun, server: ServerProcess, tmp_path_factory) -> dict:
     arts = recorded.files("rerun-rollout")
     assert arts, "no rollout was recorded"
     last = arts[-1]
@@ -187,7 +188,7 @@ def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, server):
     )
 
 
-def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, server: Server):
+def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, server: ServerProcess):
     body = httpx.get(f"{server.url}/api/rerun/runs/{recorded.run_id}/recordings").json()
     kinds = [r["kind"] for r in body["recordings"]]
     assert kinds.count("rerun-rollout") == 2 and kinds.count("rerun-training") == 1
@@ -200,7 +201,7 @@ def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, server: Serve
     assert r.headers["content-type"] == "application/octet-stream"
 
 
-def test_bad_requests_get_clear_errors(recorded: RecordedRun, server: Server):
+def test_bad_requests_get_clear_errors(recorded: RecordedRun, server: ServerProcess):
     api = f"{server.url}/api/rerun"
     assert httpx.get(f"{api}/runs/999999/recordings").status_code == 404
     r = httpx.get(f"{api}/runs/{recorded.run_id}/rrd/rerun/rollout_step_150.npz")

@@ -8,7 +8,8 @@ import re
 import socket
 
 import httpx
-from rerun_helpers import FAST, Server
+from rerun_helpers import FAST
+from support.server import ServerProcess
 
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
@@ -22,7 +23,7 @@ def _accepts(host: str, port: int) -> bool:
 
 
 def test_live_stream_url_is_loopback_and_listed_while_running(
-    server: Server, tmp_path, monkeypatch
+    server: ServerProcess, tmp_path, monkeypatch
 ):
     monkeypatch.setenv("ANYCOST_RERUN_LIVE", "1")
     cfg = TrainConfig(**FAST)

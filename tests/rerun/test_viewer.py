@@ -5,14 +5,14 @@ run page links to it and shows the λ heatmaps with a slider."""
 from __future__ import annotations
 
 import httpx
-from rerun_helpers import BrowserPage, RecordedRun, Server, in_browser
+from rerun_helpers import BrowserPage, RecordedRun, ServerProcess, in_browser
 
 
-def _listing(server: Server, run_id: int) -> dict:
+def _listing(server: ServerProcess, run_id: int) -> dict:
     return httpx.get(f"{server.url}/api/rerun/runs/{run_id}/recordings").json()
 
 
-def test_viewer_opens_a_recording_from_the_backend(recorded: RecordedRun, server: Server):
+def test_viewer_opens_a_recording_from_the_backend(recorded: RecordedRun, server: ServerProcess):
     rollout = next(
         r for r in _listing(server, recorded.run_id)["recordings"] if r["kind"] == "rerun-rollout"
     )
@@ -33,7 +33,9 @@ def test_viewer_opens_a_recording_from_the_backend(recorded: RecordedRun, server
     in_browser(check)
 
 
-def test_run_page_opens_rerun_and_slides_through_heatmaps(recorded: RecordedRun, server: Server):
+def test_run_page_opens_rerun_and_slides_through_heatmaps(
+    recorded: RecordedRun, server: ServerProcess
+):
     body = _listing(server, recorded.run_id)
 
     def check(b: BrowserPage) -> None:

@@ -14,8 +14,8 @@ import sys
 
 import pytest
 from pydantic import ValidationError
+from support.server import local_client
 
-from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 from storage.migrate import upgrade

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import httpx
 import pytest
+from support.server import local_client
 
-from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 

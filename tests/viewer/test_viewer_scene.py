@@ -3,12 +3,11 @@ poses that follow MjData (in-process viser server, no browser)."""
 
 from __future__ import annotations
 
-import socket
-
 import mujoco
 import numpy as np
 import pytest
 import viser
+from support.server import free_port
 
 from trainer.viewer import geometry
 from trainer.viewer.scene import MujocoScene, geom_rgba, visible_geoms
@@ -85,12 +84,6 @@ def test_plane_and_heightfield_follow_mujoco_conventions():
     assert hi[2] == pytest.approx(0.3) and lo[2] == pytest.approx(-0.1)  # elev_z, base_z
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_scene_has_a_node_per_visible_geom_posed_from_mjdata():
     model = mujoco.MjModel.from_xml_string(XML)
     data = mujoco.MjData(model)
@@ -100,7 +93,7 @@ def test_scene_has_a_node_per_visible_geom_posed_from_mjdata():
     assert hidden not in geoms and len(geoms) == model.ngeom - 1
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     np.testing.assert_allclose(geom_rgba(model, floor), [0, 0, 1, 1])  # from the material
-    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
         scene = MujocoScene(server, model, data)
         assert len(scene.handles) == len(geoms)

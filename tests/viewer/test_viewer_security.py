@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 from sqlalchemy.engine import make_url
+from support.server import local_client
 
-from backend.devserver import local_client
 from backend.main import create_app
 from backend.settings import Settings
 
@@ -79,8 +79,8 @@ def test_a_viewer_gets_the_database_url_by_environment(
 def test_a_viewer_over_http_sends_the_token(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
     """With ANYCOST_AUTH=all (a token's default) the viewer's reads need the token too."""
     import httpx
+    from support.server import CLIENT_HEADERS, ServerProcess
 
-    from backend.devserver import CLIENT_HEADERS, ServerProcess
     from trainer.viewer.source import RunSource
 
     server = ServerProcess.start(tmp_path / "data", env={"ANYCOST_API_TOKEN": "v-t0k"}, timeout=30)

@@ -1,4 +1,4 @@
-"""Rerun recordings of a run: evaluation rollouts, λ(s) heatmaps, training series, Pareto plots.
+"""Rerun recordings of a run: evaluation rollouts, λ(s) heatmaps, training series.
 
     scene.py      MuJoCo geoms → Rerun archetypes (every geom type), body poses per step
     rollout.py    one evaluation episode → .rrd (scene, series) and .npz (states, for viser)
@@ -6,11 +6,12 @@
     heatmap.py    λ(s) grids over the task's two heatmap dimensions, colour-mapped PNGs
     blueprint.py  default layouts of the rollout and training recordings
     recorder.py   what the training loop calls (off unless ``record_rollouts``)
-    pareto.py     sweep-level (penalty, reward) plot, one point per run and evaluation
+
+The sweep-level (penalty, reward) Pareto recording is the backend's (backend/services/pareto.py).
 
 This package's ``__init__`` imports nothing at import time, so torch-free modules (scene,
-heatmap, blueprint, pareto) can be imported without torch, e.g. by the backend, and a trainer
-that does not record never imports rerun (which takes seconds on a busy machine).
+heatmap, blueprint) can be imported without torch, and a trainer that does not record never
+imports rerun (which takes seconds on a busy machine).
 """
 
 from __future__ import annotations

@@ -17,10 +17,10 @@ from fastapi import APIRouter, File, Form, Request, UploadFile, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
 
-from backend.bounds import IdPath
-from backend.deps import SettingsDep, StoreDep
-from backend.errors import field_error
-from backend.schemas import ArtifactPublic, ArtifactsPublic
+from backend.api.bounds import IdPath
+from backend.api.deps import SettingsDep, StoreDep
+from backend.api.errors import field_error
+from backend.api.schemas.artifacts import ArtifactPublic, ArtifactsPublic
 from storage.limits import json_problem, max_length
 from storage.protocol import RUN_ARTIFACTS, RUN_FILE
 from storage.series import MAX_STEP

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from backend.bounds import IdPath, IdQuery
-from backend.deps import StoreDep
-from backend.schemas import EventCreate, EventPublic, EventsPublic
+from backend.api.bounds import IdPath, IdQuery
+from backend.api.deps import StoreDep
+from backend.api.schemas.events import EventCreate, EventPublic, EventsPublic
 from storage.protocol import RUN_EVENTS
 
 router = APIRouter(tags=["events"])

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from backend.deps import StoreDep
-from backend.schemas import ExperimentCreate, ExperimentPublic, ExperimentsPublic
+from backend.api.deps import StoreDep
+from backend.api.schemas.experiments import ExperimentCreate, ExperimentPublic, ExperimentsPublic
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
 

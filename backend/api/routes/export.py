@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
+from backend.api.bounds import IdPath
+from backend.api.deps import StoreDep
 from backend.api.filters import RunFiltersDep
 from backend.api.responses import csv_response
 from backend.api.routes.metrics import KeysQuery, split_list
-from backend.bounds import IdPath
-from backend.deps import StoreDep
 
 router = APIRouter(tags=["export"])
 

@@ -6,8 +6,8 @@ from importlib.metadata import PackageNotFoundError, version
 
 from fastapi import APIRouter
 
-from backend.deps import StoreDep
-from backend.schemas import Health
+from backend.api.deps import StoreDep
+from backend.api.schemas.health import Health
 
 router = APIRouter(tags=["health"])
 

@@ -13,12 +13,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from backend.bounds import IdPath, IdQuery, Offset
-from backend.deps import StoreDep
-from backend.errors import field_error
+from backend.api.bounds import IdPath, IdQuery, Offset
+from backend.api.deps import StoreDep
+from backend.api.errors import field_error
+from backend.api.schemas.jobs import JobCreate, JobPublic, JobsPublic, LogsPublic
 from backend.jobs.command import tail_lines
 from backend.jobs.runtime import JobsRuntime
-from backend.jobs.schemas import JobCreate, JobPublic, JobsPublic, LogsPublic
 from backend.jobs.validation import stored_config, validate_config
 from storage import NotFound, Store
 from storage.entities import JOB_STATES, Job

@@ -15,11 +15,11 @@ from fastapi import APIRouter, Header, Query, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.concurrency import run_in_threadpool
 
+from backend.api.bounds import IdPath, parse_ids
+from backend.api.deps import SettingsDep, StoreDep
+from backend.api.errors import BodyTooLarge, field_error
 from backend.api.responses import OrjsonResponse
-from backend.bounds import IdPath, parse_ids
-from backend.deps import SettingsDep, StoreDep
-from backend.errors import BodyTooLarge, field_error
-from backend.schemas import (
+from backend.api.schemas.metrics import (
     MetricKeysPublic,
     MetricsRewind,
     MetricsRewound,

@@ -17,13 +17,13 @@ from urllib.parse import quote
 from fastapi import APIRouter, HTTPException, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, RedirectResponse, Response
-from pydantic import BaseModel
 from starlette.background import BackgroundTask
 
-from backend.bounds import IdPath
-from backend.deps import SettingsDep, StoreDep
-from backend.errors import field_error
-from backend.rerun_viewer import ViewerUnavailable, viewer_for
+from backend.api.bounds import IdPath
+from backend.api.deps import SettingsDep, StoreDep
+from backend.api.errors import field_error
+from backend.api.schemas.rerun import HeatmapPublic, RecordingPublic, RunRecordings
+from backend.services.rerun_assets import ViewerUnavailable, viewer_for
 from storage import Store
 from storage.protocol import RUN_FILE, url
 
@@ -36,39 +36,6 @@ RRD_HEADERS = {
     "Access-Control-Expose-Headers": "Content-Length, Content-Range, Accept-Ranges",
     "Cache-Control": "no-cache",
 }
-
-
-class RecordingPublic(BaseModel):
-    path: str
-    kind: str
-    """rerun-rollout | rerun-training"""
-    step: int | None
-    url: str
-    """the .rrd itself"""
-    viewer_url: str
-    """the bundled viewer opened on it"""
-    metadata: dict
-
-
-class HeatmapPublic(BaseModel):
-    path: str
-    step: int | None
-    url: str
-    metadata: dict
-    """axes (x, y: name, low, high, points) and the colour scale's value_range"""
-
-
-class RunRecordings(BaseModel):
-    run_id: int
-    viewer: str
-    """the bundled viewer's page"""
-    recordings: list[RecordingPublic]
-    heatmaps: list[HeatmapPublic]
-    live_url: str | None
-    """gRPC proxy of a running job's live stream (opt-in), else null"""
-    live_viewer_url: str | None
-    pareto_viewer_url: str
-    """the viewer on the Pareto recording of the run's experiment"""
 
 
 def viewer_url(request: Request, recording: str) -> str:
@@ -178,39 +145,12 @@ def run_rrd_preflight(run_id: IdPath, path: str) -> Response:
     return Response(status_code=status.HTTP_204_NO_CONTENT, headers=headers)
 
 
-def _by_step(series) -> dict[int, float]:  # noqa: ANN001 (storage.series.Series)
-    """step → value; a repeated step (as after a resume) keeps its last value."""
-    return dict(zip(series.steps.tolist(), series.values.tolist(), strict=True))
-
-
-def pareto_points(store: Store, run_ids: list[int]) -> list:
-    """Every evaluation (eval/penalty, eval/reward at one step) of the given runs."""
-    from trainer.recording.pareto import ParetoPoint  # torch-free; rerun only
-
-    points = []
-    for run_id in run_ids:
-        run = store.get_run(run_id)
-        series = store.read_full(run_id, ["eval/penalty", "eval/reward"])
-        if "eval/penalty" not in series or "eval/reward" not in series:
-            continue
-        penalty = _by_step(series["eval/penalty"])
-        alpha = run.config.get("alpha")
-        # one point per evaluation step (a repeated step, as after a resume, counts once)
-        reward = _by_step(series["eval/reward"])
-        for step in sorted(reward.keys() & penalty.keys()):
-            points.append(ParetoPoint(
-                run_id, run.method or "?", None if alpha is None else float(alpha),
-                int(step), float(penalty[step]), float(reward[step]),
-            ))  # fmt: skip
-    return points
-
-
 def _pareto_file(store: Store, runs: list, rid: str) -> FileResponse:
+    from backend.services.pareto import pareto_points, write_pareto  # rerun: imported on use
+
     points = pareto_points(store, [r.id for r in runs])
     if not points:
         raise HTTPException(status.HTTP_404_NOT_FOUND, "no evaluations yet in these runs")
-    from trainer.recording.pareto import write_pareto
-
     tmp = Path(tempfile.mkdtemp(prefix="anycost-pareto-"))
     path = tmp / f"{rid}.rrd"
     write_pareto(path, points, rid)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response, status
 
+from backend.api.bounds import IdPath
+from backend.api.deps import StoreDep
 from backend.api.filters import RunFiltersDep
-from backend.bounds import IdPath
-from backend.deps import StoreDep
-from backend.schemas import (
+from backend.api.schemas.runs import (
     ParamsIn,
     ParamsPublic,
     RunCreate,

@@ -17,9 +17,9 @@ from typing import Annotated
 from fastapi import APIRouter, Depends
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from backend.bounds import IdPath
-from backend.deps import HubDep, StoreDep
-from backend.live import LiveHub
+from backend.api.bounds import IdPath
+from backend.api.deps import HubDep, StoreDep
+from backend.services.live import LiveHub
 
 router = APIRouter(tags=["stream"])
 

@@ -9,10 +9,10 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, status
 
+from backend.api.bounds import IdPath, Offset
 from backend.api.routes.jobs import JobsDep
-from backend.bounds import IdPath, Offset
+from backend.api.schemas.sweeps import PresetPublic, SweepCreate, SweepPublic, SweepsPublic
 from backend.jobs.runtime import JobsRuntime
-from backend.jobs.schemas import PresetPublic, SweepCreate, SweepPublic, SweepsPublic
 from backend.jobs.sweeps import PRESETS, expand, preset_request
 from backend.jobs.validation import stored_config
 from storage import Conflict

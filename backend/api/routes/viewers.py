@@ -3,52 +3,22 @@
 from __future__ import annotations
 
 import threading
-from typing import Annotated, Literal
+from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
 from fastapi.exceptions import RequestValidationError
-from pydantic import BaseModel, ConfigDict, Field
 
-from backend.bounds import IdPath
-from backend.deps import StoreDep
-from backend.errors import field_error
-from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
+from backend.api.bounds import IdPath
+from backend.api.deps import StoreDep
+from backend.api.errors import field_error
+from backend.api.schemas.viewers import ViewerCreate, ViewerPublic, ViewersPublic
+from backend.services.viewers import TooManyViewers, ViewerFailed, ViewerManager
 from storage import Store
-from storage.limits import MAX_ID
 
 ROLLOUT_KIND = "rollout-states"  # trainer/viewer/rollout.py's ARTIFACT_KIND (torch-free here)
 
 router = APIRouter(prefix="/viewers", tags=["viewers"])
 _manager_lock = threading.Lock()
-
-
-class ViewerCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    run_id: int = Field(ge=1, le=MAX_ID)
-    mode: Literal["replay", "live"] = "live"
-    """replay: scrub a recorded rollout; live: run the policy with a target slider"""
-    rollout: str | None = Field(None, min_length=1, max_length=500)
-    """replay: path or id of one of the run's `rollout-states` artifacts (default: its latest)"""
-
-
-class ViewerPublic(BaseModel):
-    id: int
-    run_id: int
-    mode: str
-    rollout: str | None
-    url: str
-    """the viser page (open it, or embed it in an iframe)"""
-    state_url: str
-    """the viewer's state as JSON"""
-    pid: int
-    started_at: str
-    ready: bool
-
-
-class ViewersPublic(BaseModel):
-    data: list[ViewerPublic]
-    count: int
 
 
 def get_viewers(request: Request) -> ViewerManager:

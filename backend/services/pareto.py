@@ -1,10 +1,14 @@
 """A sweep's reward/penalty Pareto plot as a Rerun recording: one point per run and evaluation.
 
+`pareto_points` reads the points from the store (eval/penalty and eval/reward at each evaluation
+step of each run); `write_pareto` draws them into an .rrd file, which the API serves at
+/api/rerun/experiments/{id}/pareto.rrd and /api/rerun/sweeps/{id}/pareto.rrd.
+
 Rerun 0.41 has no XY plot view (its time series always plot against time), so the plot is
 drawn in a 2D view: axes with ticks and numbered labels, points coloured by method and
 labelled with method and α, the latest evaluation of each run drawn larger, and a markdown
 table of the same numbers beside it. The ``eval_step`` timeline adds each evaluation at its
-env step, so scrubbing it shows the front filling in. Torch-free: the backend imports it.
+env step, so scrubbing it shows the front filling in.
 
     x: penalty per step (sum of the costs, Table I "penalty")    y: reward per step
 """
@@ -18,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+
+from storage import Store
 
 WIDTH, HEIGHT, MARGIN = 800.0, 500.0, 70.0
 """canvas size of the plot area and the room left for tick labels (view units)"""
@@ -40,6 +46,31 @@ class ParetoPoint:
     @property
     def label(self) -> str:
         return self.method if self.alpha is None else f"{self.method} α={self.alpha:g}"
+
+
+def _by_step(series) -> dict[int, float]:  # noqa: ANN001 (storage.series.Series)
+    """step → value; a repeated step (as after a resume) keeps its last value."""
+    return dict(zip(series.steps.tolist(), series.values.tolist(), strict=True))
+
+
+def pareto_points(store: Store, run_ids: Sequence[int]) -> list[ParetoPoint]:
+    """Every evaluation (eval/penalty, eval/reward at one step) of the given runs."""
+    points = []
+    for run_id in run_ids:
+        run = store.get_run(run_id)
+        series = store.read_full(run_id, ["eval/penalty", "eval/reward"])
+        if "eval/penalty" not in series or "eval/reward" not in series:
+            continue
+        penalty = _by_step(series["eval/penalty"])
+        alpha = run.config.get("alpha")
+        # one point per evaluation step (a repeated step, as after a resume, counts once)
+        reward = _by_step(series["eval/reward"])
+        for step in sorted(reward.keys() & penalty.keys()):
+            points.append(ParetoPoint(
+                run_id, run.method or "?", None if alpha is None else float(alpha),
+                int(step), float(penalty[step]), float(reward[step]),
+            ))  # fmt: skip
+    return points
 
 
 def nice_ticks(lo: float, hi: float, n: int = 5) -> np.ndarray:

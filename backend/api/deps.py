@@ -1,6 +1,6 @@
 """Dependencies shared by the routes, as types (`store: StoreDep`).
 
-Access control (Host, cross-site writes, the bearer token) is backend/security.py's middleware.
+Access control (Host, cross-site writes, the bearer token) is backend/api/security.py's middleware.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 
-from backend.live import LiveHub
+from backend.services.live import LiveHub
 from backend.settings import Settings
 from storage import Store
 

@@ -15,7 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import AfterValidator, Field
 from pydantic_core import PydanticCustomError
 
-from backend.errors import field_error
+from backend.api.errors import field_error
 from storage.limits import (
     MAX_ID,
     MAX_JSON_BYTES,

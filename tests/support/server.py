@@ -1,9 +1,12 @@
-"""The server as a child process, for tests and benchmarks.
+"""The server under test, for every test folder and the benchmarks: in process or as a child.
 
-`ServerProcess.start()` runs `anycost serve` (SQLite under a data dir) on a loopback port and
-returns once /api/health answers; `stop()` sends SIGTERM and kills after a grace period. The same
-port and data dir start it again after a SIGKILL (crash-recovery tests do that). `wait_healthy`
-works for any server that must answer 200 on a URL (bench/mlflow_peer.py uses it for MLflow).
+`local_client(app)` is a TestClient that talks to an app as a first-party client on this machine
+does. `ServerProcess.start()` runs a real `anycost serve` (SQLite under a data dir) on a loopback
+port and returns once /api/health answers; its `client` speaks to it (the interface of a
+TestClient, so helpers work on both); `stop()` sends SIGTERM and kills after a grace period. The
+same port and data dir start it again after a SIGKILL (crash-recovery tests do that).
+`wait_healthy` works for any server that must answer 200 on a URL (bench/mlflow_peer.py uses it
+for MLflow).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -22,12 +26,12 @@ import httpx
 
 from storage.protocol import CLIENT_HEADER
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 # A developer's own database or token in the environment must not leak into a throwaway server:
 # it would write to their database, or answer 401 to the unauthenticated test clients.
 CLEARED_ENV = ("ANYCOST_DATABASE_URL", "ANYCOST_API_TOKEN")
 LOG_TAIL = 3000  # characters of the log quoted when a server fails to come up
-# What a first-party client sends: backend/security.py refuses a write that has neither a JSON
+# What a first-party client sends: backend/api/security.py refuses a write that has neither a JSON
 # body nor this header (multipart uploads, bodyless actions), as a cross-site form could send it.
 CLIENT_HEADERS = {CLIENT_HEADER: "tests"}
 
@@ -126,6 +130,12 @@ class ServerProcess:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
+    @cached_property
+    def client(self) -> httpx.Client:
+        """An httpx client on this server, as a first-party client (CLIENT_HEADERS); closed by
+        stop() and kill()."""
+        return httpx.Client(base_url=self.url, headers=CLIENT_HEADERS, timeout=30)
+
     @property
     def database_url(self) -> str:
         return f"sqlite:///{self.data_dir / 'anycost.db'}"
@@ -137,8 +147,10 @@ class ServerProcess:
             f.seek(self.log_offset)
             return f.readline().rstrip("\n")
 
-    def stop(self, grace: float = 15) -> None:
-        """SIGTERM, then SIGKILL if it has not exited after `grace` seconds."""
+    def stop(self, grace: float = 40) -> None:
+        """SIGTERM, then SIGKILL if it has not exited after `grace` seconds (40: the server's own
+        shutdown first SIGTERMs its trainers and waits for their checkpoints)."""
+        self._close_client()
         if self.process.poll() is None:
             self.process.terminate()
             try:
@@ -148,6 +160,11 @@ class ServerProcess:
 
     def kill(self) -> None:
         """SIGKILL (what a crash looks like) and reap it."""
+        self._close_client()
         if self.process.poll() is None:
             self.process.kill()
         self.process.wait()
+
+    def _close_client(self) -> None:
+        if "client" in self.__dict__:  # made on first use (cached_property)
+            self.__dict__.pop("client").close()

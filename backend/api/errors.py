@@ -98,7 +98,7 @@ async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
     details = []
     for err in exc.errors():
         d = {k: v for k, v in err.items() if k not in ("input", "ctx", "url")}
-        if err["type"] == "json_value":  # backend.bounds.Json: the path inside the field
+        if err["type"] == "json_value":  # backend.api.bounds.Json: the path inside the field
             d["loc"] = [*err["loc"], *err["ctx"]["where"]]
         if "input" in err and _echoable(err["input"]):
             d["input"] = err["input"]

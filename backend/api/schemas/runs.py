@@ -1,0 +1,77 @@
+"""Runs and their params (Create / Update / Public / Detail)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.api.bounds import Config, Int, Tags, Text
+from backend.api.schemas.metrics import MetricSummary
+
+RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+
+
+class RunCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    experiment: Text("experiments.name", min_length=1) = "default"
+    """experiment name; created when it does not exist"""
+    name: Text("runs.name") | None = None
+    config: Config = Field(default_factory=dict)
+    tags: Tags = Field(default_factory=list)
+    notes: Text() | None = None
+    seed: Int("runs.seed") | None = None
+    task: Text("runs.task") | None = None
+    method: Text("runs.method") | None = None
+    status: RunStatus = "queued"
+
+
+class RunUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: Text("runs.name") | None = None
+    tags: Tags | None = None
+    notes: Text() | None = None
+    status: RunStatus | None = None
+
+
+class RunPublic(BaseModel):
+    id: int
+    experiment_id: int
+    name: str | None
+    status: str
+    config: dict[str, Any]
+    tags: list[str]
+    notes: str | None
+    seed: int | None
+    task: str | None
+    method: str | None
+    created_at: str
+    started_at: str | None
+    ended_at: str | None
+    updated_at: str
+    summary: dict[str, MetricSummary] = Field(default_factory=dict)
+    """latest / min / max of every metric key"""
+
+
+class RunDetail(RunPublic):
+    params: dict[str, str] = Field(default_factory=dict)
+    """the flattened config (and logged params), as stored for filtering"""
+
+
+class RunsPublic(BaseModel):
+    data: list[RunPublic]
+    count: int
+    """number of runs matching the filters (before limit/offset)"""
+
+
+class ParamsIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    params: Config
+    """nested dicts are flattened with '.'"""
+
+
+class ParamsPublic(BaseModel):
+    params: dict[str, str]
