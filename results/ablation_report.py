@@ -126,7 +126,7 @@ def markdown(res: dict, variants: dict) -> str:
         )
         lines.append(f"- {r['run']}: {pts}")
     if res.get("readings"):
-        lines += ["", "## Readings", "", *res["readings"]]
+        lines += ["", "## Readings", "", *(f"- {r}" for r in res["readings"])]
     return "\n".join(lines) + "\n"
 
 

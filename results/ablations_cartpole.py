@@ -43,7 +43,28 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
-READINGS: list[str] = []
+READINGS: list[str] = [
+    "Screening at 70k env steps, seed 0: no candidate measured better than the preset. Policy-mean "
+    "full-episode reward at 70k: baseline 0.755, antiwindup 0.694, retrace_seq8_replay100k 0.616, "
+    "eps_mean_1e-2 0.610, cost_scale_10 0.428, eps_cov_1e-4 0.298. The preset stays as it was; "
+    "each option stays a config field, off by default.",
+    "antiwindup ran identically to baseline to 40k (the raw λ' had not left its box), was ahead at "
+    "50k and 60k (0.82 and 0.81 against 0.76 and 0.78) and behind at 70k (0.69 against 0.76, "
+    "sampled penalty 3.0 against 2.0): within the swing of one run, not a win.",
+    "Biased margin (hypothesis 1): at 70k the baseline's Q_r bias in upright states is +1.4 and "
+    "λ' sits at its upper clamp in 2 % of the states whose own return meets V̄_r; at 40k it was "
+    "−6.0 and 100 %. The low bias is there while the swing-up is being learned and gone by 70k "
+    "for this seed. Retrace with sequences of 8 and a 100k replay did not remove it earlier (Q_r "
+    "bias +4.7 upright at 70k, 0.42 at 50k where the baseline was at 0.76).",
+    "σ (hypothesis 2): ε_Σ = 1e-4 let σ grow rather than shrink (0.385 upright against 0.141) and "
+    "the swing-up was not learned by 70k (0.298). The E-step does not ask for a smaller σ in "
+    "upright states on this budget, so a looser covariance bound alone cannot give the sampled "
+    "penalty the paper's last half implies (8σ N ≤ 0.013 needs σ ≤ 1.6e-3).",
+    "Cost signal (hypothesis 3): costs learned at Q_r's size (cost_scale_10) learned the swing-up "
+    "more slowly (0.43 at 70k) with a larger σ upright (0.239). ε_μ = 1e-2 kept the M-step's mean "
+    "KL inside its bound (max 0.009) but learned more slowly (0.61) with a Q_r bias of +17.9 "
+    "upright.",
+]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
 
