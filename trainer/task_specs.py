@@ -21,6 +21,13 @@ from dataclasses import dataclass
 GOAL_INDEX = -1
 """`HeatmapDim.index` value meaning "the goal z" rather than an observation entry."""
 
+ACTION_COSTS = frozenset({"control_norm"})
+"""Cost terms that are a function of the executed action alone, so that a critic can add the
+immediate cost exactly (``exact_immediate_cost``): control_norm = ‖gear ⊙ u‖₂ of the action u
+clipped to its bounds, gear the MuJoCo model's actuator gear (trainer/tasks/base.py computes it
+from the physics for the env, trainer/immediate_cost.py from the action for the critic).
+power = Σ|τ·q̇| needs the joint velocities too."""
+
 
 @dataclass(frozen=True)
 class HeatmapDim:
@@ -116,6 +123,11 @@ class TaskSpec:
     @property
     def episode_seconds(self) -> float:
         return self.episode_steps * self.control_timestep
+
+    @property
+    def costs_from_action(self) -> bool:
+        """Every cost term is a function of the executed action alone (``ACTION_COSTS``)."""
+        return all(name in ACTION_COSTS for name in self.cost_names)
 
 
 _UPRIGHT_CONTROL_TASK = dict(

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 
 REWARD_MODES = ("task", "original")
@@ -117,6 +118,27 @@ def actuator_force_norm(physics) -> float:
         return abs(float(gear[0, 0]) * float(force[0]))
     f = gear[:, 0] * force
     return math.sqrt(float(f @ f))
+
+
+def control_norm_gear(physics) -> np.ndarray:
+    """The gear g with actuator_force_norm(physics) = ‖g ⊙ u‖₂ for the executed action u alone.
+
+    That holds where every actuator's force is its control: a motor of gain 1 without bias,
+    activation dynamics or force limit (MuJoCo clips u to ctrlrange, as TaskEnv clips it to the
+    action bounds). A model with any other actuator is a ValueError: its control norm would
+    depend on the state.
+    """
+    m = physics.model
+    plain = (
+        (m.actuator_gaintype == int(mujoco.mjtGain.mjGAIN_FIXED)).all()
+        and (m.actuator_gainprm[:, 0] == 1.0).all()
+        and (m.actuator_biastype == int(mujoco.mjtBias.mjBIAS_NONE)).all()
+        and (m.actuator_dyntype == int(mujoco.mjtDyn.mjDYN_NONE)).all()
+        and not m.actuator_forcelimited.any()
+    )
+    if not plain:
+        raise ValueError("control_norm: an actuator's force is not its control (gain 1 motor)")
+    return np.array(m.actuator_gear[:, 0], dtype=np.float64)
 
 
 def mechanical_power(physics) -> float:
