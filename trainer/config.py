@@ -233,6 +233,12 @@ class TrainConfig(BaseModel):
     lambda_antiwindup: bool = False
     """add ½(λ'_raw − clip(λ'_raw))² to the λ' loss: the raw output is pulled back into
     [λ'_min, λ'_max] instead of drifting past the clamp through shared weights (issue 14)"""
+    exact_immediate_cost: bool = False
+    """each cost head outputs Q_c(s, a) = c(a) + f(s, a): the cost of the action itself, computed
+    as the env does (clipped action, actuator gear, norm), plus the network's part, the cost
+    beyond this step; a learned Q_c smooths |gear·u| near u = 0 into ≈ u², so the E-step sees
+    almost no price on small forces (issue 14). Only tasks whose cost is a function of the action
+    alone (control_norm: cartpole, humanoid); cost_scale scales f only"""
     replay_size: int = Field(1_000_000, gt=0, le=MAX_REPLAY)
     """replay capacity in transitions"""
     learning_starts: int = Field(1_000, ge=0, le=MAX_STEPS)
@@ -285,6 +291,11 @@ class TrainConfig(BaseModel):
             raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
         if self.init_std > self.max_std:
             raise ValueError("init_std: must not exceed max_std")
+        if self.exact_immediate_cost and not spec.costs_from_action:
+            raise ValueError(
+                f"exact_immediate_cost: the cost of {self.task} ({', '.join(spec.cost_names)}) "
+                "is not a function of the action alone"
+            )
         if self.method in ("fixed-penalty", "clipped-penalty") and self.alpha is None:
             raise ValueError(f"alpha: method {self.method} needs a penalty weight (--alpha)")
         if spec.velocity_task:

@@ -194,7 +194,8 @@ class Learner:
     ``plain`` runs the plain form above and steps each optimiser after its own backward pass,
     in Algorithm 1's order (the check that the fused form's single backward pass gives no loss
     a gradient on another's parameters); ``compile_update`` puts the fused form through
-    torch.compile.
+    torch.compile. ``immediate_cost`` is the env's c(a) the critics add to their cost heads
+    (``exact_immediate_cost``; trainer/immediate_cost.py).
     """
 
     def __init__(
@@ -210,9 +211,15 @@ class Learner:
         compile_update: bool = False,
         on_compile_fail: Callable[[str], None] | None = None,
         plain: bool = False,
+        immediate_cost: torch.nn.Module | None = None,
     ) -> None:
         if plain and compile_update:
             raise ValueError("the plain update is not compiled: plain and compile_update conflict")
+        if (immediate_cost is not None) != cfg.exact_immediate_cost:
+            raise ValueError(
+                "exact_immediate_cost: the learner takes the env's c(a) exactly when the option is "
+                "on (trainer.immediate_cost.immediate_cost_for)"
+            )
         self.cfg, self.method, self.replay, self.device = cfg, method, replay, device
         self.lam_min, self.lam_max = losses.lambda_bounds(cfg.lambda_epsilon, cfg.lambda_min)
         in_size = obs_size + goal_size
@@ -221,7 +228,7 @@ class Learner:
         ).to(device)
         self.critic = Critic(
             in_size, action_size, cfg.critic_hidden, n_costs, self.lam_max, method.global_lambda,
-            cfg.cost_scale,
+            cfg.cost_scale, immediate_cost,
         ).to(device)  # fmt: skip
         self.target_policy = copy.deepcopy(self.policy).requires_grad_(False)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)

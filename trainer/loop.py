@@ -26,6 +26,7 @@ from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
 from trainer.diagnostics import CriticProbe
 from trainer.evaluate import evaluate
+from trainer.immediate_cost import immediate_cost_for
 from trainer.learner import METRICS_EVERY, Learner, wants_compile
 from trainer.methods import get_method
 from trainer.recording import create_recorder
@@ -87,6 +88,7 @@ class Trainer:
         self.learner = Learner(
             cfg, self.method, env.obs_size, env.goal_size, env.action_size, env.n_costs,
             self.replay, self.device, compile_update, self._compile_failed,
+            immediate_cost=immediate_cost_for(cfg, env),
         )  # fmt: skip
         if compile_update:
             self._print("learner: torch.compile on (the first update compiles it, 10-40 s once)")

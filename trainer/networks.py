@@ -87,7 +87,9 @@ class Critic(nn.Module):
     The first layer is split into W_s·x + W_a·a so that, for N actions sampled at the same state,
     the state part is computed once. λ' branches off the state part only: it never sees the
     action (Sec. III-C). With ``global_lambda`` the multiplier is one learned scalar instead
-    (constraint in expectation, Sec. III-B).
+    (constraint in expectation, Sec. III-B). With ``immediate_cost`` (trainer/immediate_cost.py)
+    each cost head outputs c(a) + its network part: the exact immediate cost of the action, plus
+    the learned cost beyond this step (``exact_immediate_cost``).
     """
 
     def __init__(
@@ -99,6 +101,7 @@ class Critic(nn.Module):
         lambda_init: float,
         global_lambda: bool = False,
         cost_scale: float = 1.0,
+        immediate_cost: nn.Module | None = None,
     ) -> None:
         super().__init__()
         h0 = hidden[0]
@@ -119,6 +122,8 @@ class Critic(nn.Module):
         nn.init.constant_(self.lam_head.bias, lambda_init)
         self.global_lambda = nn.Parameter(torch.tensor(lambda_init)) if global_lambda else None
         self.n_costs = n_costs
+        # No parameters, non-persistent buffers: checkpoints are the same with and without it.
+        self.immediate_cost = immediate_cost
 
     def state_features(self, x: torch.Tensor) -> torch.Tensor:
         return self.state_in(x)
@@ -143,7 +148,12 @@ class Critic(nn.Module):
         else:
             h = self.action_in(a).add_(feat)
         h = tanh(self.q_norm(h))
-        return self.q_heads(self.q_torso(h)) * self.head_scale
+        q = self.q_heads(self.q_torso(h)) * self.head_scale
+        if self.immediate_cost is not None:
+            # Q_c(s, a) = c(a) + cost_scale·f_ψ(s, a), c of the clipped action as the env computes
+            # it: every caller (critic loss, E-step, diagnostics, probes) reads the same Q_c.
+            q = torch.cat([q[..., :1], q[..., 1:] + self.immediate_cost(a)], -1)
+        return q
 
     def q(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.q_from_features(self.state_features(x), action)

@@ -18,6 +18,7 @@ import torch
 from trainer.actor import ActingPolicy, build_env, build_policy
 from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
+from trainer.immediate_cost import immediate_cost_for
 from trainer.losses import lambda_bounds
 from trainer.methods import get_method
 from trainer.networks import Critic
@@ -48,6 +49,7 @@ class ViewerPolicy:
         self.critic = Critic(
             env.obs_size + env.goal_size, env.action_size, self.cfg.critic_hidden,
             env.n_costs, self.lam_max, self.method.global_lambda, self.cfg.cost_scale,
+            immediate_cost_for(self.cfg, env),
         )  # fmt: skip
         self.critic.load_state_dict(learner["critic"])
         self.critic.eval().requires_grad_(False)
