@@ -23,6 +23,7 @@ from trainer.actor import Actor
 from trainer.config import TrainConfig
 from trainer.duals import LOG_TEMPERATURE_MAX, LOG_TEMPERATURE_MIN, MPODuals
 from trainer.fused_update import CompiledLosses
+from trainer.immediate_cost import immediate_cost_for as exact_cost
 from trainer.learner import Learner, plain_losses
 from trainer.methods import get_method
 from trainer.replay import SequenceReplay
@@ -42,6 +43,11 @@ VARIANTS = {
     # no λ': the penalty objective on min(r, r̄)
     "clipped-penalty": dict(method="clipped-penalty", alpha=0.1),
     "constrained-global": dict(method="constrained-global"),
+    # cost heads c(a) + cost_scale·f on the preset's n-step targets, and with Retrace
+    "exact-cost": dict(
+        retrace=None, cost_loss_weight=None, cost_scale=10.0, exact_immediate_cost=True
+    ),
+    "exact-cost-retrace": dict(exact_immediate_cost=True),
 }
 
 
@@ -73,7 +79,9 @@ def _learners(variant: str, **kinds: dict) -> tuple[SequenceReplay, dict[str, Le
     out = {}
     for name, extra in kinds.items():
         torch.manual_seed(0)
-        L = Learner(*args, replay, torch.device("cpu"), **extra)
+        L = Learner(
+            *args, replay, torch.device("cpu"), **extra, immediate_cost=exact_cost(cfg, env)
+        )
         # Non-trivial std and λ' heads, so that σ's fit and Eq. 8's gradient are exercised:
         # λ'(s) spread around λ'_max instead of at it everywhere (where every state's gradient
         # would be projected away), a global λ' just inside it.
@@ -108,13 +116,18 @@ needs_cxx = pytest.mark.skipif(
     shutil.which(os.environ.get("CXX", "g++")) is None, reason="torch.compile needs a C++ compiler"
 )
 CASES = [pytest.param(v, False, id=f"{v}-eager") for v in VARIANTS] + [
-    pytest.param("constrained", True, id="constrained-compiled", marks=needs_cxx)
+    pytest.param(v, True, id=f"{v}-compiled", marks=needs_cxx)
+    for v in ("constrained", "exact-cost")
 ]
 
 
 @pytest.mark.parametrize("variant, compiled", CASES)
 def test_fused_update_equals_the_plain_one(variant: str, compiled: bool):
     steps = 3
+    if compiled:
+        # Dynamo caches traces per function: an earlier case's learner compiled fused_losses
+        # too, and tracing it again for this one would count as a recompile below.
+        torch._dynamo.reset()
     replay, ls = _learners(
         variant, fast=dict(compile_update=compiled), plain=dict(plain=True), eager={}
     )
