@@ -40,6 +40,8 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "cost_scale_10": ("cost heads learn Q_c/10 (targets of Q_r's size) at weight 1",
                       ["--cost-scale", "10", "--cost-loss-weight", "1.0"]),
     "antiwindup": ("λ' raw output pulled back into its clamp", ["--lambda-antiwindup"]),
+    "exact_cost": ("cost heads learn Q_c − c(a); the known immediate cost |10u| added exactly",
+                   ["--exact-immediate-cost"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
