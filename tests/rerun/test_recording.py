@@ -17,6 +17,7 @@ from rerun.chunk import RrdReader
 from rerun_helpers import HEATMAP_SHAPE, RecordedRun, Server
 
 from trainer.recording import scene
+from trainer.scene.rollout import load_rollout
 from trainer.tasks import make_env
 
 RERUN_CLI = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "rerun"
@@ -168,9 +169,13 @@ def test_states_npz_replays_to_the_recorded_poses(recorded: RecordedRun, rollout
     by_step = dict(zip(_column(ents, "step"), _column(ents, "Scalars:scalars"), strict=True))
     rewards = np.array([by_step[t] for t in range(n)]).ravel()
     np.testing.assert_allclose(rewards, states["reward"][1:], rtol=1e-6)
-    viewer_rollout = pytest.importorskip("trainer.viewer.rollout")
-    loaded = viewer_rollout.load_rollout(tmp_path / "s.npz")
+    loaded = load_rollout(tmp_path / "s.npz")
     assert len(loaded) == n + 1 and loaded.task == recorded.cfg.task
+    # the .npz holds λ = exp(λ') at s_0 … s_T, the .rrd λ'(s_t) at its steps t = 0 … T − 1
+    ents = rollout["entities"]["/series/critic/lambda"]["batches"]
+    by_step = dict(zip(_column(ents, "step"), _column(ents, "Scalars:scalars"), strict=True))
+    lam_raw = np.array([by_step[t] for t in range(n)]).ravel()
+    np.testing.assert_allclose(states["lambda"][:n], np.exp(lam_raw), rtol=1e-5)
 
 
 def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, server):

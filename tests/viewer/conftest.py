@@ -40,8 +40,9 @@ def viewer_data(tmp_path_factory: pytest.TempPathFactory) -> ViewerData:
     from storage.tracker import Tracker
     from trainer.config import TrainConfig
     from trainer.loop import Trainer
+    from trainer.scene.rollout import ARTIFACT_KIND, save_rollout
     from trainer.viewer.policy import ViewerPolicy
-    from trainer.viewer.rollout import ARTIFACT_KIND, record_rollout, save_rollout
+    from trainer.viewer.record import record_rollout
 
     d = tmp_path_factory.mktemp("viewer")
     db_url = f"sqlite:///{d / 'anycost.db'}"

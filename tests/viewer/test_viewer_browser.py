@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 from viewer_helpers import geom_positions, open_viewer, scene_nodes
 
+from trainer.scene.model import visible_geoms
+from trainer.scene.rollout import load_rollout
 from trainer.tasks import make_env
-from trainer.viewer.rollout import load_rollout
-from trainer.viewer.scene import node_name, visible_geoms
+from trainer.viewer.scene import node_name
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -14,9 +14,10 @@ import viser
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
 from trainer.loop import Trainer
+from trainer.scene.rollout import load_rollout, save_rollout
 from trainer.viewer.live import LiveViewer
 from trainer.viewer.policy import ViewerPolicy
-from trainer.viewer.rollout import load_rollout, record_rollout, save_rollout
+from trainer.viewer.record import record_rollout
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -1,5 +1,6 @@
-"""The MuJoCo → viser conversion: every geom type against the model's sizes and colours, and
-poses that follow MjData (in-process viser server, no browser)."""
+"""The MuJoCo → viser conversion: a node per visible geom, colours from the model, and poses
+that follow MjData (in-process viser server, no browser). The meshes themselves are
+trainer/scene's (tests/trainer/scene/test_scene_meshes.py)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,10 @@ import socket
 
 import mujoco
 import numpy as np
-import pytest
 import viser
 
-from trainer.viewer import geometry
-from trainer.viewer.scene import MujocoScene, geom_rgba, visible_geoms
+from trainer.scene.model import geom_rgba, visible_geoms
+from trainer.viewer.scene import MujocoScene
 
 XML = """
 <mujoco>
@@ -37,52 +37,6 @@ XML = """
   </worldbody>
 </mujoco>
 """
-
-
-def _extent(mesh):
-    v, f = mesh
-    assert f.max() < len(v) and f.min() >= 0
-    return v.min(0), v.max(0)
-
-
-def test_capsule_cylinder_ellipsoid_span_their_sizes():
-    lo, hi = _extent(geometry.capsule(0.05, 0.2))
-    np.testing.assert_allclose(lo, [-0.05, -0.05, -0.25], atol=2e-3)
-    np.testing.assert_allclose(hi, [0.05, 0.05, 0.25], atol=2e-3)
-    lo, hi = _extent(geometry.cylinder(0.05, 0.2))
-    np.testing.assert_allclose(hi, [0.05, 0.05, 0.2], atol=2e-3)
-    lo, hi = _extent(geometry.ellipsoid(np.array([0.1, 0.2, 0.3])))
-    np.testing.assert_allclose(hi, [0.1, 0.2, 0.3], atol=2e-3)
-    np.testing.assert_allclose(lo, [-0.1, -0.2, -0.3], atol=2e-3)
-
-
-def test_closed_meshes_face_outwards():
-    # For a closed surface with outward faces the signed volume (divergence theorem) is > 0
-    # and equals the solid's volume.
-    def volume(mesh):
-        v, f = mesh
-        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-        return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6)
-
-    r, h = 0.05, 0.2
-    assert volume(geometry.cylinder(r, h, 64)) == pytest.approx(np.pi * r * r * 2 * h, rel=0.01)
-    assert volume(geometry.capsule(r, h, 64, 16)) == pytest.approx(
-        np.pi * r * r * 2 * h + 4 / 3 * np.pi * r**3, rel=0.01
-    )
-    axes = np.array([0.1, 0.2, 0.3])
-    assert volume(geometry.ellipsoid(axes, 64, 32)) == pytest.approx(
-        4 / 3 * np.pi * axes.prod(), rel=0.01
-    )
-
-
-def test_plane_and_heightfield_follow_mujoco_conventions():
-    lo, hi = _extent(geometry.plane(0, 0))
-    assert hi[0] == geometry.PLANE_EXTENT and lo[2] == hi[2] == 0
-    model = mujoco.MjModel.from_xml_string(XML)
-    v, _ = geometry.model_heightfield(model, 0)
-    lo, hi = v.min(0), v.max(0)
-    np.testing.assert_allclose([lo[0], hi[0], lo[1], hi[1]], [-1.5, 1.5, -1, 1], atol=1e-6)
-    assert hi[2] == pytest.approx(0.3) and lo[2] == pytest.approx(-0.1)  # elev_z, base_z
 
 
 def _free_port() -> int:

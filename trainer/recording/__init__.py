@@ -2,15 +2,18 @@
 
     scene.py      MuJoCo geoms → Rerun archetypes (every geom type), body poses per step
     rollout.py    one evaluation episode → .rrd (scene, series) and .npz (states, for viser)
-    probe.py      the critic's Q_r, Q_c and λ' along an episode and over a heatmap grid
-    heatmap.py    λ(s) grids over the task's two heatmap dimensions, colour-mapped PNGs
+    png.py        λ(s) heatmaps as PNG files
     blueprint.py  default layouts of the rollout and training recordings
     recorder.py   what the training loop calls (off unless ``record_rollouts``)
     pareto.py     sweep-level (penalty, reward) plot, one point per run and evaluation
 
-This package's ``__init__`` imports nothing at import time, so torch-free modules (scene,
-heatmap, blueprint, pareto) can be imported without torch, e.g. by the backend, and a trainer
-that does not record never imports rerun (which takes seconds on a busy machine).
+What the viser viewer shows too comes from ``trainer/scene/``: the geoms' colours and meshes,
+the λ heatmap grid and its colour map, the critic probe (Q_r, Q_c and the clamped λ') and the
+.npz rollout format.
+
+This package's ``__init__`` imports nothing at import time, so torch-free modules (scene, png,
+blueprint, pareto) can be imported without torch, e.g. by the backend, and a trainer that does
+not record never imports rerun (which takes seconds on a busy machine).
 """
 
 from __future__ import annotations

@@ -33,8 +33,10 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from trainer.recording import blueprint, heatmap, rollout
-from trainer.recording.probe import CriticProbe
+from trainer.recording import blueprint, png, rollout
+from trainer.scene.heatmap import heatmap_metadata
+from trainer.scene.probe import CriticProbe
+from trainer.scene.rollout import ARTIFACT_KIND
 
 DEFAULT_HEATMAP_SHAPE = (41, 41)
 
@@ -67,7 +69,7 @@ def _free_port() -> int:
 class Recorder:
     def __init__(self, cfg: Any, tracker: Any, learner: Any, options: RecordingOptions) -> None:
         self.cfg, self.tracker, self.options = cfg, tracker, options
-        self.probe = CriticProbe(learner)
+        self.probe = CriticProbe(learner.critic, learner.cfg, learner.method)
         self.seconds = 0.0
         self._episode: rollout.EpisodeRecorder | None = None
         self._ref: tuple[np.ndarray, np.ndarray] | None = None  # heatmap reference state
@@ -127,8 +129,8 @@ class Recorder:
         if obs is not None and obs.episode is not None and len(obs.episode):
             ep = obs.episode
             self._ref = (ep.obs[0], ep.goal[0])
-            png = self._heatmap(env_step, updates)
-            self._write_rollout(ep, obs.model, env_step, png)
+            heatmap = self._heatmap(env_step, updates)
+            self._write_rollout(ep, obs.model, env_step, heatmap)
             self.seconds += obs.seconds
         self.rec.flush()
         self.tracker.log_artifact(
@@ -138,21 +140,26 @@ class Recorder:
         self.seconds += time.perf_counter() - t0
 
     def _heatmap(self, env_step: int, updates: int) -> str | None:
-        """λ' grid → tensor on the training recording and a PNG artifact; its artifact path."""
-        if not self.probe.uses_lambda or self._ref is None:
+        """λ' grid → tensor on the training recording and a PNG artifact; its artifact path.
+
+        None where the run has no heatmap: no λ, or a goal axis on a run without a goal.
+        """
+        if self._ref is None:
             return None
         shape = self.options.heatmap_shape
         values = self.probe.lambda_grid(*self._ref, shape)
+        if values is None:
+            return None
         lo, hi = self.probe.lam_min, self.probe.lam_max
         self._at(env_step, updates)
         self.rec.log(blueprint.HEATMAP, self._tensor(values))
         self._last_heatmap = updates
         self._last_values = values
-        png = self._dir / "lambda.png"
-        heatmap.heatmap_png(png, values, lo, hi)
-        meta = heatmap.heatmap_metadata(self.cfg.spec.heatmap, shape, lo, hi)
+        image = self._dir / "lambda.png"
+        png.heatmap_png(image, values, lo, hi)
+        meta = heatmap_metadata(self.cfg.spec.heatmap, shape, lo, hi)
         return self.tracker.log_artifact(
-            png, kind="lambda-heatmap", step=env_step, name=f"heatmaps/lambda_step_{env_step}.png",
+            image, kind="lambda-heatmap", step=env_step, name=f"heatmaps/lambda_step_{env_step}.png",
             metadata={**meta, "updates": updates},
         )  # fmt: skip
 
@@ -164,13 +171,13 @@ class Recorder:
         return rr.Tensor(values, dim_names=self._dim_names(), value_range=value_range)
 
     def _write_rollout(
-        self, ep: rollout.Episode, model: Any, env_step: int, png: str | None
+        self, ep: rollout.Episode, model: Any, env_step: int, heatmap: str | None
     ) -> None:
         critic = self.probe.episode(np.stack(ep.obs), np.stack(ep.goal), np.stack(ep.action))
         spec = self.cfg.spec
         rid = f"run{self.tracker.run_id}-step{env_step}"
         hm = None
-        if png is not None:
+        if heatmap is not None:
             hm = (self._last_values, self._dim_names(), (self.probe.lam_min, self.probe.lam_max))
         base = f"rerun/rollout_step_{env_step}"
         rrd, npz = self._dir / "rollout.rrd", self._dir / "rollout.npz"
@@ -179,15 +186,15 @@ class Recorder:
             "task": self.cfg.task, "method": self.cfg.method, "env_step": env_step,
             "cost_names": list(spec.cost_names), "control_timestep": spec.control_timestep,
         }  # fmt: skip
-        rollout.write_npz(npz, ep, model, critic, self.probe.lambdas(*ep.states()), meta)
+        rollout.write_npz(npz, ep, model, critic, self.probe.lam(*ep.states()), meta)
         states = self.tracker.log_artifact(
-            npz, kind="rollout-states", step=env_step, name=f"{base}.npz",
+            npz, kind=ARTIFACT_KIND, step=env_step, name=f"{base}.npz",
             metadata={"episode_steps": len(ep), **meta},
         )  # fmt: skip
         self.tracker.log_artifact(
             rrd, kind="rerun-rollout", step=env_step, name=f"{base}.rrd",
             metadata={"recording_id": rid, "episode_steps": len(ep), "states": states,
-                      "heatmap": png, "reward": float(np.mean(ep.reward)),
+                      "heatmap": heatmap, "reward": float(np.mean(ep.reward)),
                       "penalty": float(np.stack(ep.cost).sum(1).mean())},
         )  # fmt: skip
 

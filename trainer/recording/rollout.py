@@ -5,20 +5,9 @@ the reset and ``record`` after every step; it only copies arrays (a few µs per 
 the episode ``write_rrd`` sends everything as columns (one call per entity, not per step) on
 the timelines ``step`` (0 … T−1) and ``sim_time`` (MuJoCo's time after the step, seconds).
 
-The .npz (artifact kind "rollout-states") follows the replay format of the viser viewer
-(``trainer/viewer/rollout.py``): one row per state t = 0 … T, row 0 the state after the reset,
-row t the state after step t − 1 (the .rrd's step t − 1):
-
-    qpos [T+1, nq], qvel [T+1, nv], time [T+1]   MjData.qpos / qvel / time (s)
-    reward [T+1]        task reward of the step that led to row t (0 at t = 0)
-    cost [T+1]          sum of that step's costs (0 at t = 0); per term in costs [T+1, K]
-    lambda [T+1]        λ'(s_t[, z]) from the critic (NaN for methods without λ)
-    goal [T+1]          the goal z observed at t (NaN for non-conditional tasks)
-    task []             the task name
-and beside it, for analysis (NaN where undefined, e.g. row T has no action):
-    action [T+1, nu]    the action taken at row t's state, in the env's units
-    q_r, v_bar, margin [T+1], q_c [T+1, K]   Q_r(s_t, a_t), V̄_r, Q_r − V̄_r, Q_c(s_t, a_t)
-    method [], env_step [], control_timestep [], cost_names [K], actuator_names [nu]
+``write_npz`` saves the episode's states in the recorded-rollout format the viser viewer
+replays (``trainer.scene.rollout``, artifact kind "rollout-states"), with the critic's values
+beside them for analysis.
 """
 
 from __future__ import annotations
@@ -32,6 +21,7 @@ import numpy as np
 import rerun as rr
 
 from trainer.recording import blueprint, scene
+from trainer.scene.rollout import Rollout, save_rollout
 
 
 @dataclass
@@ -186,27 +176,33 @@ def write_npz(
     ep: Episode,
     model: mujoco.MjModel,
     critic: dict[str, np.ndarray],
-    state_lambda: np.ndarray | None,
+    state_lambda: np.ndarray,
     meta: dict,
 ) -> None:
-    """The episode's states and signals for replay (format: module docstring).
+    """The episode's states and signals for replay (``trainer.scene.rollout``'s format).
 
-    `state_lambda` is λ' at the T + 1 states s_0 … s_T (None: the method has no λ).
+    `state_lambda` is λ = exp(λ') at the T + 1 states s_0 … s_T (NaN: the method has no λ);
+    `meta` holds the task and the run's labels.
     """
     n = len(ep)
     costs = np.stack(ep.cost).astype(np.float64)
     _, goal = ep.states()
     nan = np.full(n, np.nan)
-    np.savez_compressed(
-        path,
-        qpos=_rows(ep.qpos0, np.stack(ep.qpos)), qvel=_rows(ep.qvel0, np.stack(ep.qvel)),
-        time=_rows(ep.time0, np.asarray(ep.time)), reward=_rows(0.0, np.asarray(ep.reward)),
-        cost=_rows(0.0, costs.sum(1)), costs=_rows(0.0, costs),
-        goal=goal[:, 0].astype(np.float64) if goal.shape[1] else np.full(n + 1, np.nan),
-        **{"lambda": np.full(n + 1, np.nan) if state_lambda is None else state_lambda},
-        action=_last_nan(np.stack(ep.env_action)), q_r=_last_nan(critic["q_r"]),
-        q_c=_last_nan(critic["q_c"]), v_bar=_last_nan(critic.get("v_bar", nan)),
-        margin=_last_nan(critic.get("margin", nan)),
-        actuator_names=np.asarray(actuator_names(model)),
-        **{k: np.asarray(v) for k, v in meta.items()},
+    meta = dict(meta)
+    series = {
+        "reward": _rows(0.0, np.asarray(ep.reward)), "cost": _rows(0.0, costs.sum(1)),
+        "lambda": np.asarray(state_lambda, np.float64),
+        "goal": goal[:, 0].astype(np.float64) if goal.shape[1] else np.full(n + 1, np.nan),
+    }  # fmt: skip
+    extras = {
+        "costs": _rows(0.0, costs), "action": _last_nan(np.stack(ep.env_action)),
+        "q_r": _last_nan(critic["q_r"]), "q_c": _last_nan(critic["q_c"]),
+        "v_bar": _last_nan(critic.get("v_bar", nan)), "margin": _last_nan(critic.get("margin", nan)),
+        "actuator_names": np.asarray(actuator_names(model)),
+    }  # fmt: skip
+    rollout = Rollout(
+        _rows(ep.qpos0, np.stack(ep.qpos)), _rows(ep.qvel0, np.stack(ep.qvel)),
+        _rows(ep.time0, np.asarray(ep.time)), series, meta.pop("task"),
+        {**extras, **{k: np.asarray(v) for k, v in meta.items()}},
     )  # fmt: skip
+    save_rollout(path, rollout)

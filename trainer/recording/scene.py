@@ -13,6 +13,10 @@ Every geom type MuJoCo renders is converted, with its colour:
     mesh       Mesh3D of mesh_vert / mesh_face (MuJoCo stores them in the geom's frame)
     hfield     Mesh3D grid over [−rx, rx] × [−ry, ry], z = data · elevation (row 0 at −y)
 
+Colours, plane extents, mesh and heightfield data are read by ``trainer.scene.model`` and the
+triangles built by ``trainer.scene.meshes``, as for the viser viewer. Every geom is logged,
+also those in the groups MuJoCo's viewer hides (the viser viewer leaves those out).
+
 Entities: ``<root>/<body>`` carries the body's world pose per step (bodies are flat under the
 root because xpos/xquat are world poses), ``<root>/<body>/<geom>`` the geom's static local pose
 and shape. MuJoCo quaternions are (w, x, y, z); Rerun's are (x, y, z, w): ``xyzw`` converts.
@@ -21,15 +25,14 @@ Textures are not carried over (a textured geom shows its material colour).
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 import rerun as rr
 
-DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
-"""MuJoCo's default geom rgba: a geom still at it takes its material's colour"""
+from trainer.scene import meshes
+from trainer.scene.model import clean_name, geom_rgba, hfield, mesh_arrays, plane_half_extents
 
 _G = mujoco.mjtGeom
 
@@ -40,9 +43,7 @@ def xyzw(wxyz: np.ndarray) -> np.ndarray:
 
 
 def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, prefix: str) -> str:
-    name = mujoco.mj_id2name(model, obj, i) or ""
-    # Entity path parts: keep them readable and free of separators.
-    clean = re.sub(r"[^A-Za-z0-9_\-]", "_", name)
+    clean = clean_name(model, obj, i)  # entity path parts: readable and free of separators
     return f"{prefix}{i}_{clean}" if clean else f"{prefix}{i}"
 
 
@@ -55,52 +56,8 @@ def geom_entity(model: mujoco.MjModel, g: int, root: str = "world") -> str:
     return f"{body}/{_name(model, mujoco.mjtObj.mjOBJ_GEOM, g, 'geom')}"
 
 
-def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
-    """The colour MuJoCo draws: the geom's rgba, or its material's when the geom keeps the default."""
-    rgba = np.asarray(model.geom_rgba[g], dtype=np.float32)
-    mat = int(model.geom_matid[g])
-    if mat >= 0 and np.allclose(rgba, DEFAULT_RGBA):
-        rgba = np.asarray(model.mat_rgba[mat], dtype=np.float32)
-    return rgba
-
-
 def _u8(rgba: np.ndarray) -> np.ndarray:
     return np.clip(np.round(np.asarray(rgba, np.float64) * 255), 0, 255).astype(np.uint8)
-
-
-def plane_half_extents(model: mujoco.MjModel, g: int) -> tuple[float, float]:
-    """size[0:2] of a plane; an infinite (0) side spans the model (at least 10 m each way)."""
-    span = max(10.0, 2.0 * float(model.stat.extent))
-    sx, sy = (float(v) for v in model.geom_size[g, :2])
-    return (sx if sx > 0 else span, sy if sy > 0 else span)
-
-
-def _quad(hx: float, hy: float) -> tuple[np.ndarray, np.ndarray]:
-    verts = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]], np.float32)
-    return verts, np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
-
-
-def hfield_mesh(model: mujoco.MjModel, h: int) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices [nrow·ncol, 3], triangles) of heightfield `h`'s top surface."""
-    nrow, ncol = int(model.hfield_nrow[h]), int(model.hfield_ncol[h])
-    rx, ry, elev, _base = (float(v) for v in model.hfield_size[h])
-    adr = int(model.hfield_adr[h])
-    z = np.asarray(model.hfield_data[adr : adr + nrow * ncol], np.float32).reshape(nrow, ncol)
-    ys, xs = np.meshgrid(np.linspace(-ry, ry, nrow), np.linspace(-rx, rx, ncol), indexing="ij")
-    verts = np.stack([xs, ys, z * elev], -1).reshape(-1, 3).astype(np.float32)
-    i, j = np.meshgrid(np.arange(nrow - 1), np.arange(ncol - 1), indexing="ij")
-    a = (i * ncol + j).ravel()
-    b, c, d = a + 1, a + ncol, a + ncol + 1
-    tris = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.uint32)
-    return verts, tris
-
-
-def mesh_arrays(model: mujoco.MjModel, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices, triangles) of mesh `m`, in the frame of the geoms that use it."""
-    va, vn = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
-    fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
-    verts = np.asarray(model.mesh_vert[va : va + vn], np.float32)
-    return verts, np.asarray(model.mesh_face[fa : fa + fn], np.uint32)
 
 
 def geom_archetype(model: mujoco.MjModel, g: int) -> rr.AsComponents:
@@ -121,11 +78,11 @@ def geom_archetype(model: mujoco.MjModel, g: int) -> rr.AsComponents:
         r, h = float(size[0]), float(size[1])
         return rr.Cylinders3D(lengths=[2 * h], radii=[r], colors=[color], fill_mode="solid")
     if kind == _G.mjGEOM_PLANE:
-        verts, tris = _quad(*plane_half_extents(model, g))
+        verts, tris = meshes.plane(*plane_half_extents(model, g))
     elif kind == _G.mjGEOM_MESH:
         verts, tris = mesh_arrays(model, int(model.geom_dataid[g]))
     elif kind == _G.mjGEOM_HFIELD:
-        verts, tris = hfield_mesh(model, int(model.geom_dataid[g]))
+        verts, tris = meshes.heightfield_surface(*hfield(model, int(model.geom_dataid[g])))
     else:
         raise ValueError(f"geom {g}: type {kind} has no Rerun conversion")
     return rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=color)

@@ -66,7 +66,8 @@ def _open(args: argparse.Namespace):
     costs a second, not the several a torch import takes.
     """
     from storage.tracker import redact_uri, resolve_tracking_uri
-    from trainer.viewer.rollout import RolloutError, load_rollout, record_rollout
+    from trainer.scene.rollout import RolloutError, load_rollout
+    from trainer.viewer.record import record_rollout
     from trainer.viewer.source import RunSource, SourceError
 
     data_dir = Path(args.data_dir)

@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 import viser
 
+from trainer.scene.heatmap import axis_value, heatmap_image
 from trainer.task_specs import HeatmapDim
 from trainer.viewer import panels
-from trainer.viewer.policy import ViewerPolicy, axis_value
+from trainer.viewer.policy import ViewerPolicy
 from trainer.viewer.scene import MujocoScene
 
 WINDOW_S = 5.0  # seconds shown in the charts and averaged for the Pareto point
@@ -115,7 +116,7 @@ class LiveViewer:
         with gui.add_folder("Critic"):
             self.lam_text = gui.add_markdown("")
             self.heat = None
-            if self.policy.uses_lambda and self.policy.heatmap_available:
+            if self.policy.probe.heatmap_available:
                 self.heat_axes = self._heat_axes()
                 dx, dy = self.heat_axes
                 gui.add_markdown(f"λ over {dx.name} (→) × {dy.name} (↑); + = now")
@@ -217,7 +218,7 @@ class LiveViewer:
         self.scene.update(self.data)
         now = time.monotonic()
         obs, goal = self.step_.obs, self.env.goal
-        self.lam_now = float(self.policy.lam(obs, goal))
+        self.lam_now = float(self.policy.probe.lam(obs, goal))
         if now - self._last_plot >= 1.0 / PLOT_HZ:
             self._last_plot = now
             self._draw_signals()
@@ -251,10 +252,11 @@ class LiveViewer:
 
     def _draw_heatmap(self, obs: np.ndarray, goal: np.ndarray) -> None:
         assert self.heat is not None
-        lam, _ = self.policy.heatmap(obs, goal, HEAT_N, self.heat_axes)
-        lo, hi = float(np.exp(self.policy.lam_min)), float(np.exp(self.policy.lam_max))
-        # log scale: λ spans orders of magnitude between its bounds
-        img = panels.upscale(panels.colormap(np.log(lam), np.log(lo), np.log(hi))[::-1], HEAT_PX)
+        probe = self.policy.probe
+        raw = probe.lambda_grid(obs, goal, (HEAT_N, HEAT_N), self.heat_axes)
+        img = heatmap_image(raw, probe.lam_min, probe.lam_max, HEAT_PX)  # log scale in λ
+        lam = np.exp(raw)
+        lo, hi = float(np.exp(probe.lam_min)), float(np.exp(probe.lam_max))
         dx, dy = self.heat_axes
         size = HEAT_N * HEAT_PX
         col = panels.to_pixel(axis_value(dx, obs, goal), dx.low, dx.high, size, clamp=True)

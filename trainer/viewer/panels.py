@@ -1,8 +1,9 @@
 """GUI building blocks shared by the replay and live viewers: uPlot charts and raster panels.
 
 A chart's cursor at the current step is a spike series on its own fixed 0–1 scale (NaN gaps,
-uPlot's usual device, make viser's chart draw nothing at all). The λ heatmap and the Pareto panel are small RGB images
-drawn with numpy (viser's ``add_image``), so they redraw cheaply many times a second.
+uPlot's usual device, make viser's chart draw nothing at all). The λ heatmap
+(``trainer.scene.heatmap``) and the Pareto panel are small RGB images drawn with numpy (viser's
+``add_image``), so they redraw cheaply many times a second; here are their markers and axes.
 """
 
 from __future__ import annotations
@@ -13,30 +14,7 @@ import numpy as np
 import viser
 from viser import uplot
 
-# Viridis at 9 stops (matplotlib's), interpolated linearly: no matplotlib in the venv.
-_VIRIDIS = np.array(
-    [
-        [68, 1, 84], [71, 44, 122], [59, 81, 139], [44, 113, 142], [33, 144, 141],
-        [39, 173, 129], [92, 200, 99], [170, 220, 50], [253, 231, 37],
-    ],
-    np.float64,
-)  # fmt: skip
 CURSOR = "#d62728"
-
-
-def colormap(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """uint8 RGB [..., 3] of ``values`` mapped through viridis over [lo, hi]; NaN → grey."""
-    t = np.clip((np.asarray(values, np.float64) - lo) / max(hi - lo, 1e-12), 0.0, 1.0)
-    pos = t * (len(_VIRIDIS) - 1)
-    i = np.minimum(pos.astype(int), len(_VIRIDIS) - 2)
-    f = (pos - i)[..., None]
-    rgb = _VIRIDIS[i] * (1 - f) + _VIRIDIS[i + 1] * f
-    rgb[~np.isfinite(values)] = 128
-    return rgb.astype(np.uint8)
-
-
-def upscale(img: np.ndarray, factor: int) -> np.ndarray:
-    return np.repeat(np.repeat(img, factor, 0), factor, 1)
 
 
 def draw_marker(img: np.ndarray, row: int, col: int, color=(255, 40, 40), r: int = 4) -> None:

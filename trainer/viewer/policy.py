@@ -2,14 +2,13 @@
 
 ``trainer/loop.py`` writes checkpoints as ``{"learner": {"policy", "critic", …}, "config",
 "env_steps", …}``. The viewer acts with the numpy ``ActingPolicy`` (the policy mean: a viewer
-shows what the policy intends, without exploration noise) and asks the torch critic for
-λ(s[, z]) = exp(λ'(s[, z])) with λ' clamped to [λ'_min, λ'_max] (Sec. III-B, Eq. 5), for the
-current state and over the task's heatmap grid (``TaskSpec.heatmap``).
+shows what the policy intends, without exploration noise) and asks the torch critic, through
+the ``CriticProbe`` the Rerun recorder uses too, for λ(s[, z]) = exp(λ'(s[, z])) with λ' clamped
+to [λ'_min, λ'_max] (Sec. III-B, Eq. 5), for the current state and over the task's heatmap grid.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ from trainer.config import TrainConfig
 from trainer.losses import lambda_bounds
 from trainer.methods import get_method
 from trainer.networks import Critic
-from trainer.task_specs import HeatmapDim
+from trainer.scene.probe import CriticProbe
 from trainer.tasks import TaskEnv
 
 
@@ -44,73 +43,19 @@ class ViewerPolicy:
         env = self.env
         self.acting = ActingPolicy(build_policy(self.cfg, env), env, seed)
         self.acting.load(learner["policy"])
-        self.lam_min, self.lam_max = lambda_bounds(self.cfg.lambda_epsilon, self.cfg.lambda_min)
-        self.critic = Critic(
+        _, lam_max = lambda_bounds(self.cfg.lambda_epsilon, self.cfg.lambda_min)
+        critic = Critic(
             env.obs_size + env.goal_size, env.action_size, self.cfg.critic_hidden,
-            env.n_costs, self.lam_max, self.method.global_lambda, self.cfg.cost_scale,
+            env.n_costs, lam_max, self.method.global_lambda, self.cfg.cost_scale,
         )  # fmt: skip
-        self.critic.load_state_dict(learner["critic"])
-        self.critic.eval().requires_grad_(False)
+        critic.load_state_dict(learner["critic"])
+        self.probe = CriticProbe(critic.eval().requires_grad_(False), self.cfg, self.method)
 
     @property
     def conditional(self) -> bool:
         return self.env.goal_size > 0
 
-    @property
-    def uses_lambda(self) -> bool:
-        return self.method.uses_lambda
-
     def act(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The policy mean, in the environment's action bounds."""
         action, _ = self.acting.act(obs, goal, sample=False)
         return self.acting.to_env(action)
-
-    def _inputs(self, obs: np.ndarray, goal: np.ndarray) -> torch.Tensor:
-        x = np.concatenate([obs, goal], -1) if goal.shape[-1] else obs
-        return torch.as_tensor(np.asarray(x, np.float32))
-
-    @torch.inference_mode()
-    def lam(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """λ = exp(clamp(λ'(s[, z]))) for one input or a batch [..., obs]; NaN without λ."""
-        shape = np.shape(obs)[:-1]
-        if not self.uses_lambda:
-            return np.full(shape, math.nan)
-        raw = self.critic.lambda_raw(self._inputs(obs, goal))
-        return raw.clamp(self.lam_min, self.lam_max).exp().numpy().reshape(shape)
-
-    @property
-    def heatmap_available(self) -> bool:
-        """False when an axis is the goal z but the run is not conditional."""
-        return self.conditional or all(d.kind != "goal" for d in self.env.spec.heatmap)
-
-    def heatmap(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        n: int = 32,
-        axes: tuple[HeatmapDim, HeatmapDim] | None = None,
-    ) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
-        """λ over the task's two heatmap axes around one reference input: [n (axis 1), n (axis 0)].
-
-        Rows run along the second axis (for velocity tasks the target z), columns along the
-        first (the measured velocity); every other input keeps its reference value. ``axes``
-        replaces the task's two axes (e.g. a goal axis widened beyond the training range).
-        """
-        dx, dy = axes or self.env.spec.heatmap
-        xs, ys = dx.grid(n), dy.grid(n)
-        o = np.tile(np.asarray(obs, np.float32), (n * n, 1))
-        z = np.tile(np.asarray(goal, np.float32), (n * n, 1))
-        for k in range(n * n):
-            row, col = divmod(k, n)
-            dx.apply(o[k], z[k], xs[col])
-            dy.apply(o[k], z[k], ys[row])
-        return self.lam(o, z).reshape(n, n), (xs, ys)
-
-
-def axis_value(dim: HeatmapDim, obs: np.ndarray, goal: np.ndarray) -> float:
-    """Where one input sits on a heatmap axis (the marker's coordinate)."""
-    if dim.kind == "goal":
-        return float(goal[0])
-    if dim.kind == "angle":
-        return math.atan2(float(obs[dim.index + 1]), float(obs[dim.index]))
-    return float(obs[dim.index])

@@ -1,4 +1,4 @@
-"""Replay mode: scrub a recorded rollout (``trainer.viewer.rollout`` format) step by step.
+"""Replay mode: scrub a recorded rollout (``trainer.scene.rollout`` format) step by step.
 
 A "step" slider is the timeline; play/pause advances it by wall-clock time × speed
 (0.25×–4×), "◀ step" / "step ▶" move it by one. Each step's qpos/qvel go through mj_forward
@@ -16,8 +16,8 @@ import mujoco
 import numpy as np
 import viser
 
+from trainer.scene.rollout import Rollout, RolloutError
 from trainer.viewer import panels
-from trainer.viewer.rollout import Rollout, RolloutError
 from trainer.viewer.scene import MujocoScene
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")

@@ -1,48 +1,37 @@
 """The MuJoCo model as a viser scene: one node per visible geom, posed from MjData each frame.
 
 Every geom of MuJoCo's default visible groups (0–2) with a non-zero alpha becomes a scene node
-``/mj/g<id>_<name>`` of its type (box, sphere, ellipsoid through viser's primitives; capsule,
-cylinder, plane, heightfield and mesh as numpy meshes from ``trainer.viewer.geometry``) in its
-colour. Nodes are posed in the frame of ``/mj`` from ``geom_xpos``/``geom_xmat``; geoms welded
-to the world are posed once, the rest on every ``update`` inside one ``server.atomic()`` block,
-so a client applies a frame's poses together. ``/mj`` itself can follow a body along x (a
-camera that keeps a running robot in view) without changing any geom's pose relative to it.
+``/mj/g<id>_<name>`` of its type (box and sphere through viser's primitives; ellipsoid, capsule,
+cylinder, plane, heightfield and mesh as numpy meshes from ``trainer.scene.meshes``) in its
+colour, as ``trainer.scene.model`` reads it (the Rerun recorder reads the same). Nodes are
+posed in the frame of ``/mj`` from ``geom_xpos``/``geom_xmat``; geoms welded to the world are
+posed once, the rest on every ``update`` inside one ``server.atomic()`` block, so a client
+applies a frame's poses together. ``/mj`` itself can follow a body along x (a camera that keeps
+a running robot in view) without changing any geom's pose relative to it.
 """
 
 from __future__ import annotations
-
-import re
 
 import mujoco
 import numpy as np
 import viser
 import viser.transforms as vtf
 
-from trainer.viewer import geometry
+from trainer.scene import meshes
+from trainer.scene.model import (
+    clean_name,
+    geom_rgba,
+    hfield,
+    mesh_arrays,
+    plane_half_extents,
+    visible_geoms,
+)
 
 ROOT = "/mj"
-_DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], np.float32)  # MuJoCo's geom rgba default
-
-
-def visible_geoms(model: mujoco.MjModel) -> list[int]:
-    """Geoms MuJoCo's viewer draws by default: groups 0–2, alpha above 0."""
-    return [
-        g for g in range(model.ngeom) if model.geom_group[g] <= 2 and geom_rgba(model, g)[3] > 0.0
-    ]
-
-
-def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
-    """The colour MuJoCo renders: the material's rgba when the geom keeps the default rgba."""
-    rgba = np.asarray(model.geom_rgba[g], np.float32)
-    mat = int(model.geom_matid[g])
-    if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
-        return np.asarray(model.mat_rgba[mat], np.float32)
-    return rgba
 
 
 def node_name(model: mujoco.MjModel, g: int) -> str:
-    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-    return f"{ROOT}/g{g:03d}_{re.sub(r'[^A-Za-z0-9_]', '_', name)}".rstrip("_")
+    return f"{ROOT}/g{g:03d}_{clean_name(model, mujoco.mjtObj.mjOBJ_GEOM, g)}".rstrip("_")
 
 
 def _add_geom(scene: viser.SceneApi, model: mujoco.MjModel, g: int, name: str, shadows: bool):
@@ -61,17 +50,17 @@ def _add_geom(scene: viser.SceneApi, model: mujoco.MjModel, g: int, name: str, s
     if kind == G.mjGEOM_SPHERE:
         return scene.add_icosphere(name, radius=float(size[0]), **look)
     if kind == G.mjGEOM_ELLIPSOID:
-        mesh = geometry.ellipsoid(size)
+        mesh = meshes.ellipsoid(size)
     elif kind == G.mjGEOM_CAPSULE:
-        mesh = geometry.capsule(size[0], size[1])
+        mesh = meshes.capsule(size[0], size[1])
     elif kind == G.mjGEOM_CYLINDER:
-        mesh = geometry.cylinder(size[0], size[1])
+        mesh = meshes.cylinder(size[0], size[1])
     elif kind == G.mjGEOM_PLANE:
-        mesh = geometry.plane(size[0], size[1])
+        mesh = meshes.plane(*plane_half_extents(model, g))
     elif kind == G.mjGEOM_HFIELD:
-        mesh = geometry.model_heightfield(model, int(model.geom_dataid[g]))
+        mesh = meshes.heightfield(*hfield(model, int(model.geom_dataid[g])))
     elif kind in (G.mjGEOM_MESH, G.mjGEOM_SDF) and model.geom_dataid[g] >= 0:
-        mesh = geometry.model_mesh(model, int(model.geom_dataid[g]))
+        mesh = mesh_arrays(model, int(model.geom_dataid[g]))
     else:  # a geom type with no surface to draw (e.g. a mesh-less SDF): a small marker
         return scene.add_icosphere(name, radius=0.01, **look)
     handle = scene.add_mesh_simple(
@@ -82,8 +71,8 @@ def _add_geom(scene: viser.SceneApi, model: mujoco.MjModel, g: int, name: str, s
         # Plain line segments, not viser's grid shader: that one re-shades every floor pixel,
         # which a software-rendering browser pays for in frame rate.
         scene.add_line_segments(
-            f"{name}/grid", geometry.grid_lines(size[0], size[1]), colors=(160, 160, 160),
-            thickness=1.0, thickness_units="screen", position=(0.0, 0.0, 1e-3),
+            f"{name}/grid", meshes.grid_lines(*plane_half_extents(model, g)),
+            colors=(160, 160, 160), thickness=1.0, thickness_units="screen", position=(0.0, 0.0, 1e-3),
         )  # fmt: skip
     return handle
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import httpx
 
-from trainer.viewer.rollout import ARTIFACT_KIND
+from trainer.scene.rollout import ARTIFACT_KIND
 
 
 class SourceError(ValueError):

@@ -16,7 +16,7 @@ from backend.viewers import TooManyViewers, ViewerFailed, ViewerManager
 from storage import Store
 from storage.limits import MAX_ID
 
-ROLLOUT_KIND = "rollout-states"  # trainer/viewer/rollout.py's ARTIFACT_KIND (torch-free here)
+ROLLOUT_KIND = "rollout-states"  # trainer/scene/rollout.py's ARTIFACT_KIND (torch-free here)
 
 router = APIRouter(prefix="/viewers", tags=["viewers"])
 _manager_lock = threading.Lock()

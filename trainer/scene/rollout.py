@@ -1,16 +1,28 @@
-"""The recorded-rollout format the replay viewer reads, and a recorder that writes it.
+"""The recorded-rollout format: one ``.npz`` per episode (artifact kind ``"rollout-states"``).
 
-A rollout is one ``.npz`` file (artifact kind ``"rollout-states"``, saved beside the episode's
-``.rrd``) with one row per step t = 0 … T, row 0 being the state after reset:
+Written by the trainer's recorder beside each recorded evaluation's ``.rrd``
+(``trainer/recording/rollout.py``) and by the viser viewer when a run has none
+(``trainer/viewer/record.py``); read by the viewer's replay mode. One row per state
+t = 0 … T: row 0 the state after the reset, row t the state after step t − 1 (the ``.rrd``'s
+step t − 1):
 
   qpos    float64[T+1, nq]   MjData.qpos
   qvel    float64[T+1, nv]   MjData.qvel
   time    float64[T+1]       MjData.time (s)
   reward  float64[T+1]       task reward of the step that led to row t (0 at t = 0)
   cost    float64[T+1]       sum of the costs of that step (0 at t = 0)
-  lambda  float64[T+1]       λ(s_t[, z]) from the critic; NaN for methods without λ
+  lambda  float64[T+1]       λ(s_t[, z]) = exp(λ'), λ' clamped as the learner uses it
+                             (``trainer.scene.probe``); NaN for methods without λ
   goal    float64[T+1]       the target z observed at t; NaN for non-conditional runs
   task    str                the task name (``trainer.task_specs``)
+
+The trainer's recorder adds, for analysis (``Rollout.extras``; NaN where undefined, e.g. row T
+has no action):
+
+  costs [T+1, K]    that step's costs per term (0 at t = 0)
+  action [T+1, nu]  the action taken at row t's state, in the env's units
+  q_r, v_bar, margin [T+1], q_c [T+1, K]   Q_r(s_t, a_t), V̄_r, Q_r − V̄_r, Q_c(s_t, a_t)
+  method, env_step, control_timestep, cost_names [K], actuator_names [nu]
 
 Only ``qpos`` is required to replay; a missing series reads as NaN and ``time`` defaults to
 t · control_timestep when the task is known.
@@ -18,13 +30,14 @@ t · control_timestep when the task is known.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 SERIES = ("reward", "cost", "lambda", "goal")
 ARTIFACT_KIND = "rollout-states"
+_STATE = ("qpos", "qvel", "time", "task")
 
 
 class RolloutError(ValueError):
@@ -37,7 +50,10 @@ class Rollout:
     qvel: np.ndarray
     time: np.ndarray
     series: dict[str, np.ndarray]
+    """the SERIES, one value per row"""
     task: str | None
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+    """everything else the file holds (the recorder's analysis arrays)"""
 
     def __len__(self) -> int:
         return len(self.qpos)
@@ -46,7 +62,7 @@ class Rollout:
 def save_rollout(path: str | Path, rollout: Rollout) -> None:
     np.savez_compressed(
         path, qpos=rollout.qpos, qvel=rollout.qvel, time=rollout.time,
-        task=np.array(rollout.task or ""), **rollout.series,
+        task=np.array(rollout.task or ""), **rollout.series, **rollout.extras,
     )  # fmt: skip
 
 
@@ -71,36 +87,8 @@ def load_rollout(path: str | Path, control_timestep: float | None = None) -> Rol
         if len(arr) != n:
             raise RolloutError(f"rollout {path}: '{name}' has {len(arr)} rows, qpos has {n}")
     task = str(arrays["task"]) if "task" in arrays else None
+    extras = {k: v for k, v in arrays.items() if k not in (*_STATE, *SERIES)}
     return Rollout(
-        arrays["qpos"].astype(np.float64), qvel.astype(np.float64), time, series, task or None
-    )
-
-
-def record_rollout(policy, steps: int, target: float | None = None) -> Rollout:
-    """Run ``policy`` (a ``trainer.viewer.policy.ViewerPolicy``) for one episode of at most
-    ``steps`` steps, from a reset, and return what the replay viewer needs."""
-    env = policy.env
-    physics = env.physics
-    step = env.reset()
-    if target is not None:
-        env.set_goal(target)
-    rows: dict[str, list] = {k: [] for k in ("qpos", "qvel", "time", *SERIES)}
-
-    def row(reward: float, cost: float) -> None:
-        goal = env.goal
-        rows["qpos"].append(physics.data.qpos.copy())
-        rows["qvel"].append(physics.data.qvel.copy())
-        rows["time"].append(float(physics.data.time))
-        rows["reward"].append(reward)
-        rows["cost"].append(cost)
-        rows["lambda"].append(float(policy.lam(step.obs, goal)))
-        rows["goal"].append(float(goal[0]) if len(goal) else np.nan)
-
-    row(0.0, 0.0)
-    while not step.last and len(rows["qpos"]) <= steps:
-        step = env.step(policy.act(step.obs, env.goal))
-        row(step.info.get("task_reward", step.reward), float(step.costs.sum()))
-    arrays = {k: np.asarray(v, np.float64) for k, v in rows.items()}
-    return Rollout(
-        arrays.pop("qpos"), arrays.pop("qvel"), arrays.pop("time"), arrays, env.spec.name
-    )
+        arrays["qpos"].astype(np.float64), qvel.astype(np.float64), time, series, task or None,
+        extras,
+    )  # fmt: skip

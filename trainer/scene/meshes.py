@@ -1,19 +1,17 @@
-"""Triangle meshes, built with numpy, for the MuJoCo geom types viser has no primitive for.
+"""Triangle meshes, built with numpy, for the MuJoCo geom types a viewer has no primitive for.
 
 Every builder returns ``(vertices float32[V, 3], faces uint32[F, 3])`` in the geom's own frame,
 with MuJoCo's conventions: capsules and cylinders run along the local z axis and are centred
 (half-length ``size[1]``), ellipsoids have semi-axes ``size``, a plane lies in z = 0 with
-half-extents ``size[:2]`` (0 means infinite, drawn here as ``PLANE_EXTENT``), and a heightfield
-is a grid over ``[-rx, rx] × [-ry, ry]`` with heights ``data · elev_z`` above a base box of
-depth ``base_z``. Faces are wound counter-clockwise seen from outside (three.js front faces).
+half-extents ``size[:2]`` (``model.plane_half_extents`` makes an infinite side finite), and a
+heightfield is a grid over ``[-rx, rx] × [-ry, ry]`` with heights ``data · elev_z`` above a base
+box of depth ``base_z`` (``model.hfield`` reads both). Faces are wound counter-clockwise seen
+from outside (three.js front faces).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-PLANE_EXTENT = 20.0
-"""half-extent (m) of an infinite plane (MuJoCo size 0), drawn as a finite quad"""
 
 Mesh = tuple[np.ndarray, np.ndarray]
 
@@ -77,17 +75,15 @@ def ellipsoid(semi_axes: np.ndarray, segments: int = 20, rings: int = 12) -> Mes
     return _pack(vertices * np.asarray(semi_axes, np.float32)[None, :], faces)
 
 
-def plane(half_x: float, half_y: float) -> Mesh:
-    """Quad in z = 0 facing +z; a zero half-extent (infinite plane) becomes PLANE_EXTENT."""
-    hx, hy = half_x or PLANE_EXTENT, half_y or PLANE_EXTENT
+def plane(hx: float, hy: float) -> Mesh:
+    """Quad in z = 0 facing +z with these (finite) half-extents."""
     vertices = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]], np.float32)
     return _pack(vertices, np.array([[0, 1, 2], [0, 2, 3]]))
 
 
-def grid_lines(half_x: float, half_y: float, max_lines: int = 100) -> np.ndarray:
-    """Line segments [N, 2, 3] of a grid over a plane in z = 0: every metre, or coarser (whole
-    metres) so that neither direction has more than ``max_lines`` lines."""
-    hx, hy = half_x or PLANE_EXTENT, half_y or PLANE_EXTENT
+def grid_lines(hx: float, hy: float, max_lines: int = 100) -> np.ndarray:
+    """Line segments [N, 2, 3] of a grid over a plane in z = 0 of half-extents (hx, hy): every
+    metre, or coarser (whole metres) so that neither direction has more than ``max_lines``."""
     spacing = float(max(1.0, np.ceil(2 * max(hx, hy) / max_lines)))
     xs = np.arange(-np.floor(hx / spacing), np.floor(hx / spacing) + 1) * spacing
     ys = np.arange(-np.floor(hy / spacing), np.floor(hy / spacing) + 1) * spacing
@@ -96,22 +92,27 @@ def grid_lines(half_x: float, half_y: float, max_lines: int = 100) -> np.ndarray
     return np.asarray(along_y + along_x, np.float32)
 
 
-def heightfield(data: np.ndarray, size: np.ndarray) -> Mesh:
-    """Top surface of a heightfield: ``data`` [nrow, ncol] in [0, 1], row 0 at -y.
-
-    ``size`` is MuJoCo's (rx, ry, elev_z, base_z); the base box below z = 0 is drawn as a
-    closed skirt so the terrain reads as solid from the side.
-    """
-    rx, ry, elev, base = (float(v) for v in size)
+def heightfield_surface(data: np.ndarray, size: np.ndarray) -> Mesh:
+    """Top surface of a heightfield: ``data`` [nrow, ncol] in [0, 1], row 0 at -y; one vertex
+    per sample (row-major) and two triangles per grid cell. ``size`` is (rx, ry, elev_z, base_z)."""
+    rx, ry, elev, _base = (float(v) for v in size)
     nrow, ncol = data.shape
-    x = np.linspace(-rx, rx, ncol)
-    y = np.linspace(-ry, ry, nrow)
-    gx, gy = np.meshgrid(x, y)  # [nrow, ncol]; row index runs along y
-    top = np.stack([gx, gy, data * elev], -1).reshape(-1, 3)
+    gx, gy = np.meshgrid(np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow))  # [nrow, ncol]
+    top = np.stack([gx, gy, np.asarray(data, np.float64) * elev], -1).reshape(-1, 3)
     idx = np.arange(nrow * ncol).reshape(nrow, ncol)
     a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
     c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
-    faces = [np.stack([a, b, c], 1), np.stack([a, c, d], 1)]
+    return _pack(top, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]))
+
+
+def heightfield(data: np.ndarray, size: np.ndarray) -> Mesh:
+    """The heightfield as a solid: its top surface, and the base box below z = 0 as a closed
+    skirt, so the terrain reads as solid from the side."""
+    top, surface = heightfield_surface(data, size)
+    base = float(size[3])
+    nrow, ncol = data.shape
+    idx = np.arange(nrow * ncol).reshape(nrow, ncol)
+    faces = [surface]
     # Skirt: the border of the top surface down to z = -base, walked counter-clockwise.
     border = np.concatenate([idx[0, :], idx[1:, -1], idx[-1, -2::-1], idx[-2:0:-1, 0]])
     low = top[border].copy()
@@ -128,17 +129,3 @@ def heightfield(data: np.ndarray, size: np.ndarray) -> Mesh:
     faces.append(np.stack([np.full(n, bottom_centre), first_low + kn, first_low + k], 1))
     vertices = np.concatenate([top, low, [[0.0, 0.0, -base]]])
     return _pack(vertices, np.concatenate(faces))
-
-
-def model_mesh(model, mesh_id: int) -> Mesh:
-    """The vertices and faces of MuJoCo mesh ``mesh_id`` (in the mesh frame, as compiled)."""
-    va, vn = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
-    fa, fn = model.mesh_faceadr[mesh_id], model.mesh_facenum[mesh_id]
-    return _pack(model.mesh_vert[va : va + vn], model.mesh_face[fa : fa + fn])
-
-
-def model_heightfield(model, hfield_id: int) -> Mesh:
-    nrow, ncol = int(model.hfield_nrow[hfield_id]), int(model.hfield_ncol[hfield_id])
-    adr = int(model.hfield_adr[hfield_id])
-    data = np.asarray(model.hfield_data[adr : adr + nrow * ncol]).reshape(nrow, ncol)
-    return heightfield(data, model.hfield_size[hfield_id])
