@@ -7,6 +7,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from support.mjcf import every_geom, geom_id
 
 from trainer.scene import meshes
 from trainer.scene.model import (
@@ -18,36 +19,16 @@ from trainer.scene.model import (
     visible_geoms,
 )
 
-XML = """
-<mujoco>
-  <asset>
-    <hfield name="terrain" nrow="4" ncol="5" size="1.5 1 0.3 0.1"
-            elevation="0 0 0 0 0  0 .5 1 .5 0  0 .5 1 .5 0  0 0 0 0 0"/>
-    <mesh name="tetra" vertex="0 0 0  1 0 0  0 1 0  0 0 1"/>
-    <material name="blue" rgba="0 0 1 1"/>
-  </asset>
-  <worldbody>
-    <geom name="floor" type="plane" size="0 0 1" material="blue"/>
+# Beside the shared model: a plane infinite along y only, and a geom drawn fully transparent.
+EXTRA = """
     <geom name="wall" type="plane" size="2 0 1" pos="0 5 0"/>
-    <geom name="ground" type="hfield" hfield="terrain" pos="4 0 0"/>
-    <geom name="hidden" type="sphere" size=".1" group="4"/>
     <geom name="clear" type="sphere" size=".1" rgba="1 1 1 0"/>
-    <body name="b" pos="0 0 1">
-      <freejoint/>
-      <geom name="tet" type="mesh" mesh="tetra" pos="0 -.5 0"/>
-    </body>
-  </worldbody>
-</mujoco>
 """
 
 
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(XML)
-
-
-def _geom(model: mujoco.MjModel, name: str) -> int:
-    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    return every_geom(EXTRA)
 
 
 def _extent(mesh):
@@ -88,9 +69,9 @@ def test_closed_meshes_face_outwards():
 
 def test_plane_and_heightfield_follow_mujoco_conventions(model):
     assert 2 * model.stat.extent < PLANE_EXTENT  # a small model: the least extent applies
-    hx, hy = plane_half_extents(model, _geom(model, "floor"))  # size 0 0: infinite both ways
+    hx, hy = plane_half_extents(model, geom_id(model, "floor"))  # size 0 0: infinite both ways
     assert (hx, hy) == (PLANE_EXTENT, PLANE_EXTENT)
-    assert plane_half_extents(model, _geom(model, "wall")) == (2.0, PLANE_EXTENT)
+    assert plane_half_extents(model, geom_id(model, "wall")) == (2.0, PLANE_EXTENT)
     lo, hi = _extent(meshes.plane(hx, hy))
     assert hi[0] == PLANE_EXTENT and lo[2] == hi[2] == 0
     v, _ = meshes.heightfield(*hfield(model, 0))
@@ -113,12 +94,12 @@ def test_both_viewers_draw_the_same_terrain(model):
 
 
 def test_colours_visibility_and_meshes_come_from_the_model(model):
-    floor = _geom(model, "floor")
+    floor = geom_id(model, "floor")
     np.testing.assert_allclose(geom_rgba(model, floor), [0, 0, 1, 1])  # from the material
     shown = visible_geoms(model)
-    assert _geom(model, "hidden") not in shown  # group 4
-    assert _geom(model, "clear") not in shown  # alpha 0
+    assert geom_id(model, "hidden") not in shown  # group 4
+    assert geom_id(model, "clear") not in shown  # alpha 0
     assert len(shown) == model.ngeom - 2
-    tet = _geom(model, "tet")
+    tet = geom_id(model, "tet")
     v, f = mesh_arrays(model, int(model.geom_dataid[tet]))
     assert v.shape == (4, 3) and f.shape == (4, 3) and v.dtype == np.float32
