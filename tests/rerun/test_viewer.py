@@ -5,7 +5,8 @@ run page links to it and shows the λ heatmaps with a slider."""
 from __future__ import annotations
 
 import httpx
-from rerun_helpers import BrowserPage, RecordedRun, ServerProcess, in_browser
+from rerun_helpers import BrowserPage, RecordedRun, in_browser
+from support.server import ServerProcess
 
 
 def _listing(server: ServerProcess, run_id: int) -> dict:
