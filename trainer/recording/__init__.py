@@ -2,16 +2,19 @@
 
     scene.py      MuJoCo geoms → Rerun archetypes (every geom type), body poses per step
     rollout.py    one evaluation episode → .rrd (scene, series) and .npz (states, for viser)
-    probe.py      the critic's Q_r, Q_c and λ' along an episode and over a heatmap grid
-    heatmap.py    λ(s) grids over the task's two heatmap dimensions, colour-mapped PNGs
+    png.py        λ(s) heatmaps as PNG files
     blueprint.py  default layouts of the rollout and training recordings
     recorder.py   what the training loop calls (off unless ``record_rollouts``)
 
 The sweep-level (penalty, reward) Pareto recording is the backend's (backend/services/pareto.py).
 
-This package's ``__init__`` imports nothing at import time, so torch-free modules (scene,
-heatmap, blueprint) can be imported without torch, and a trainer that does not record never
-imports rerun (which takes seconds on a busy machine).
+What the viser viewer shows too comes from ``trainer/scene/``: the geoms' colours and meshes,
+the λ heatmap grid and its colour map, the critic probe (Q_r, Q_c and the clamped λ') and the
+.npz rollout format.
+
+This package's ``__init__`` imports nothing at import time, so torch-free modules (scene, png,
+blueprint) can be imported without torch, and a trainer that does not record never imports
+rerun (which takes seconds on a busy machine).
 """
 
 from __future__ import annotations

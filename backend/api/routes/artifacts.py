@@ -27,7 +27,7 @@ from storage.series import MAX_STEP
 
 router = APIRouter(tags=["artifacts"])
 
-# What trainer/checkpoint.py and trainer/viewer (rollout.py, source.py) read back.
+# What trainer/checkpoint.py, trainer/scene/rollout.py and trainer/viewer/source.py read back.
 TRAINER_KINDS = frozenset({"checkpoint", "rollout-states"})
 TRAINER_DIRS = ("checkpoints/",)
 TRAINER_SUFFIXES = (".pt", ".pth", ".ckpt", ".pkl", ".pickle", ".npz", ".npy")

@@ -15,7 +15,7 @@ from backend.api.schemas.viewers import ViewerCreate, ViewerPublic, ViewersPubli
 from backend.services.viewers import TooManyViewers, ViewerFailed, ViewerManager
 from storage import Store
 
-ROLLOUT_KIND = "rollout-states"  # trainer/viewer/rollout.py's ARTIFACT_KIND (torch-free here)
+ROLLOUT_KIND = "rollout-states"  # trainer/scene/rollout.py's ARTIFACT_KIND (torch-free here)
 
 router = APIRouter(prefix="/viewers", tags=["viewers"])
 _manager_lock = threading.Lock()
