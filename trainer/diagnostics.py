@@ -54,7 +54,7 @@ def discounted_returns(x: np.ndarray, discounts: np.ndarray, gamma: float, tail:
     return out
 
 
-class CriticProbe:
+class DiagnosticsProbe:
     """Collects the sampled evaluation episodes and scores the learner's critic on them."""
 
     def __init__(self, learner, method: Method, cfg: TrainConfig) -> None:
@@ -133,7 +133,7 @@ class CriticProbe:
         return out
 
 
-def _summarise(s: dict[str, np.ndarray], probe: CriticProbe) -> dict[str, float]:
+def _summarise(s: dict[str, np.ndarray], probe: DiagnosticsProbe) -> dict[str, float]:
     if len(s["q_r"]) == 0:
         return {}
     bias_r, bias_c = s["q_r"] - s["g_r"], s["q_c"] - s["g_c"]

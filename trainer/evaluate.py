@@ -19,7 +19,7 @@ from trainer.diagnostics import penalty_gap
 from trainer.tasks import TaskEnv
 
 if TYPE_CHECKING:
-    from trainer.diagnostics import CriticProbe
+    from trainer.diagnostics import DiagnosticsProbe
     from trainer.recording.rollout import EpisodeRecorder
 
 PROTOCOLS = {"sampled": True, "mean": False}
@@ -33,7 +33,7 @@ def run_episode(
     target: float | None = None,
     max_steps: int | None = None,
     observer: EpisodeRecorder | None = None,
-    probe: CriticProbe | None = None,
+    probe: DiagnosticsProbe | None = None,
 ) -> dict[str, float]:
     """One episode; per-step averages over the full episode and over its last half.
 
@@ -93,7 +93,7 @@ def evaluate(
     policy: ActingPolicy,
     cfg: TrainConfig,
     observer: EpisodeRecorder | None = None,
-    probe: CriticProbe | None = None,
+    probe: DiagnosticsProbe | None = None,
 ) -> dict[str, float]:
     """``cfg.eval_episodes`` episodes per protocol (and per target); namespaced ``eval/`` keys.
 

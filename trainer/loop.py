@@ -24,7 +24,7 @@ import torch
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
 from trainer.checkpoint import CheckpointError, load_checkpoint
 from trainer.config import TrainConfig
-from trainer.diagnostics import CriticProbe
+from trainer.diagnostics import DiagnosticsProbe
 from trainer.evaluate import evaluate
 from trainer.immediate_cost import immediate_cost_for
 from trainer.learner import METRICS_EVERY, Learner, wants_compile
@@ -103,7 +103,9 @@ class Trainer:
         # the env, learner updates, evaluations, checkpoints, logging.
         self.clock = dict.fromkeys(("act", "learn", "eval", "checkpoint", "log"), 0.0)
         self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
-        self.probe = CriticProbe(self.learner, self.method, cfg)  # diag/ metrics per evaluation
+        self.probe = DiagnosticsProbe(
+            self.learner, self.method, cfg
+        )  # diag/ metrics per evaluation
 
     # --- public -------------------------------------------------------------------------------
     def resume(self) -> bool:

@@ -13,7 +13,7 @@ import torch
 
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
-from trainer.diagnostics import CriticProbe, discounted_returns
+from trainer.diagnostics import DiagnosticsProbe, discounted_returns
 from trainer.learner import Learner
 from trainer.loop import Trainer
 from trainer.methods import get_method
@@ -53,7 +53,7 @@ def _learner(q_r: float, q_c: float, lam: float, **kw) -> tuple[Learner, TrainCo
     return learner, cfg
 
 
-def _episode(probe: CriticProbe, rewards: np.ndarray, cos: np.ndarray, cost: float) -> None:
+def _episode(probe: DiagnosticsProbe, rewards: np.ndarray, cos: np.ndarray, cost: float) -> None:
     """Feed the probe one episode with these per-step rewards and pole cosines."""
     obs = lambda c: np.array([0.0, c, 0.0, 0.0, 0.0], np.float32)  # noqa: E731
     empty = np.zeros(0, np.float32)
@@ -71,7 +71,7 @@ def test_critic_bias_is_q_minus_the_rollouts_discounted_return():
     # A constant reward r held for ever is worth r/(1−γ) = 95 (γ = 0.99) in every state, a
     # constant cost c is worth 100·c: a critic reading 80 and 300 is 15 low and 100 high.
     learner, cfg = _learner(q_r=80.0, q_c=300.0, lam=100.0)
-    probe = CriticProbe(learner, get_method(cfg), cfg)
+    probe = DiagnosticsProbe(learner, get_method(cfg), cfg)
     cos = np.where(np.arange(1000) < 300, -1.0, 1.0)  # hanging for 300 steps, then upright
     _episode(probe, np.full(1000, 0.95), cos, cost=2.0)
     m = probe.metrics()
@@ -87,7 +87,7 @@ def test_critic_bias_is_q_minus_the_rollouts_discounted_return():
 
 def test_states_that_miss_the_bound_by_their_return_are_not_counted_as_meeting():
     learner, cfg = _learner(q_r=50.0, q_c=0.0, lam=-100.0)  # λ' at its lower clamp
-    probe = CriticProbe(learner, get_method(cfg), cfg)
+    probe = DiagnosticsProbe(learner, get_method(cfg), cfg)
     rewards = np.where(np.arange(1000) < 500, 0.0, 1.0)  # nothing for 500 steps, then 1
     _episode(probe, rewards, np.ones(1000), cost=0.0)
     m = probe.metrics()

@@ -150,7 +150,7 @@ def test_cartpole_trains_with_it_and_its_checkpoint_loads(tmp_path: Path):
     x = torch.randn(16, 5)
     a = torch.linspace(-1.5, 1.5, 16)[:, None]
     with torch.no_grad():
-        torch.testing.assert_close(viewer.critic.q(x, a), learner.critic.q(x, a))
+        torch.testing.assert_close(viewer.probe.critic.q(x, a), learner.critic.q(x, a))
         plain.load_state_dict(state)  # and it loads into a learner without the option
         f = plain.critic.q(x, a)
         q = learner.critic.q(x, a)
