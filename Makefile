@@ -26,6 +26,7 @@ frontend:
 lint:
 	$(UV) run ruff check .
 	$(UV) run ruff format --check .
+	$(UV) run mypy
 
 format:
 	$(UV) run ruff format .

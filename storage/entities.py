@@ -43,7 +43,8 @@ class Entity:
     @classmethod
     def of(cls, row: Any) -> Self:
         """The entity of an ORM row (a NULL JSON column reads as an empty dict or list)."""
-        containers = _containers(cls)
+        # mypy checks a class against Hashable with the instance's __hash__; a class is hashable
+        containers = _containers(cls)  # type: ignore[arg-type]
         values = {}
         for f in fields(cls):
             v = getattr(row, cls._columns.get(f.name, f.name))

@@ -85,7 +85,7 @@ class JobQueue:
                 raise NotFound(f"job {job_id} not found")
             return Job.of(row)
 
-    def list(
+    def list_jobs(
         self,
         state: str | Sequence[str] | None = None,
         experiment_id: int | None = None,
@@ -112,7 +112,7 @@ class JobQueue:
 
     def active(self) -> list[Job]:
         """Jobs some scheduler holds (running or being cancelled)."""
-        jobs, _ = self.list(state=ACTIVE, limit=1_000_000)
+        jobs, _ = self.list_jobs(state=ACTIVE, limit=1_000_000)
         return jobs
 
     def owners(self, job_ids: Sequence[int]) -> dict[int, tuple[str, str | None]]:

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
-from sqlalchemy import Connection, case, delete, func, insert, select, text, update
+from sqlalchemy import Connection, Table, case, delete, func, insert, select, text, update
 from sqlalchemy.dialects import postgresql, sqlite
 
 from storage import models
@@ -22,10 +22,12 @@ from storage.models import utcnow
 from storage.series import Series, encode_values, pack, unpack, value_text
 from storage.series_cache import Cached, SeriesCache, extend
 
-M = models.MetricChunk.__table__
-L = models.LatestMetric.__table__
-B = models.MetricBatch.__table__
-E = models.Event.__table__
+# Declarative types __table__ as any FromClause; a mapped class's is the Table it declares, which
+# insert/update/delete take.
+M = cast(Table, models.MetricChunk.__table__)
+L = cast(Table, models.LatestMetric.__table__)
+B = cast(Table, models.MetricBatch.__table__)
+E = cast(Table, models.Event.__table__)
 
 
 def _dialect_insert(conn: Connection, table):
@@ -250,11 +252,14 @@ def _load(
                 last_ids[rk] = max(last_ids.get(rk, 0), row[0])
     out = {}
     for rk in wanted:
-        if rk not in cached and not new_chunks.get(rk):
+        chunks = new_chunks.get(rk)
+        if rk in cached:
+            series = extend(cached[rk].series, chunks) if chunks else cached[rk].series
+        elif chunks:
+            series = extend(None, chunks)
+        else:
             continue  # no such series
-        base = cached[rk].series if rk in cached else None
-        series = extend(base, new_chunks.get(rk, [])) if new_chunks.get(rk) else base
-        if cache is not None and new_chunks.get(rk):
+        if cache is not None and chunks:
             cache.put(rk, Cached(last_ids[rk], series, counts.get(rk, len(series))))
         if after_step is not None:
             first = int(np.searchsorted(series.steps, after_step, side="right"))
@@ -288,6 +293,7 @@ def many_series_json(series: list[Series], x: str, max_points: int | None) -> li
     """Each series as JSON columns, downsampled on `x` to at most `max_points` points; the
     downsampling of all of them is done at once (minmax_indices_many)."""
     ordered = [_along(s, x) for s in series]
+    keeps: Sequence[np.ndarray | None]
     if max_points is None:
         keeps = [None] * len(ordered)
     else:

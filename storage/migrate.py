@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from alembic import command
@@ -19,7 +20,7 @@ def alembic_config(url: str) -> Config:
     return cfg
 
 
-def _run(url: str, action, revision: str) -> None:  # noqa: ANN001 - an alembic command
+def _run(url: str, action: Callable[[Config, str], None], revision: str) -> None:
     engine = make_engine(url, for_writes=True)  # SQLite: hold the write lock for the whole run
     try:
         with engine.connect() as conn:
@@ -28,7 +29,9 @@ def _run(url: str, action, revision: str) -> None:  # noqa: ANN001 - an alembic 
                 # SQLite's procedure for rebuilding a table (batch migrations): foreign keys off,
                 # set outside any transaction (inside one the pragma is ignored), or dropping a
                 # parent table cascades to its children. Checked again before the commit.
-                conn.connection.dbapi_connection.execute("PRAGMA foreign_keys=OFF")
+                dbapi = conn.connection.dbapi_connection
+                assert dbapi is not None  # only an invalidated connection has none
+                dbapi.execute("PRAGMA foreign_keys=OFF")
             with conn.begin():
                 cfg = alembic_config(url)
                 cfg.attributes["connection"] = conn

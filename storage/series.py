@@ -96,13 +96,18 @@ def _check_key(key: Any, field: str) -> str:
     return key
 
 
+def _list_column(cols: Mapping[str, Any], key: str, name: str) -> list[Any]:
+    col = cols.get(name)
+    if not isinstance(col, list):
+        raise InvalidBatch(f"{key}.{name} must be a list", f"{key}.{name}")
+    return col
+
+
 def _columns(key: str, cols: Any, now: float) -> Series:
     if not isinstance(cols, Mapping):
         raise InvalidBatch(f"{key} must be an object with 'step' and 'value' lists", key)
-    steps, values, walls = cols.get("step"), cols.get("value"), cols.get("wall_time")
-    for name, col in (("step", steps), ("value", values)):
-        if not isinstance(col, list):
-            raise InvalidBatch(f"{key}.{name} must be a list", f"{key}.{name}")
+    steps, values = _list_column(cols, key, "step"), _list_column(cols, key, "value")
+    walls = cols.get("wall_time")
     if len(steps) != len(values):
         raise InvalidBatch(f"{key}: 'step' and 'value' differ in length", f"{key}.value")
     if walls is not None and (not isinstance(walls, list) or len(walls) != len(steps)):

@@ -218,7 +218,7 @@ class Tracker:
         step = int(step)
         if not 0 <= step < 2**63:
             raise ValueError(f"step must be an integer >= 0, got {step}")
-        clean = {}
+        clean: dict[str, float | str] = {}
         for k, v in metrics.items():
             if not isinstance(k, str) or not k.strip() or len(k) > 250:
                 raise ValueError(f"metric key must be a non-empty string of <= 250 chars: {k!r}")
@@ -227,16 +227,15 @@ class Tracker:
             clean[k] = (
                 x if math.isfinite(x) else ("nan" if x != x else ("inf" if x > 0 else "-inf"))
             )
-        metrics = clean
         with self._lock:
             if self._closed:
                 raise RuntimeError("tracker is closed")
-            for k, v in metrics.items():
+            for k, value in clean.items():
                 cols = self._buffer.get(k)
                 if cols is None:
                     cols = self._buffer[k] = ([], [], [])
                 cols[0].append(int(step))
-                cols[1].append(v)
+                cols[1].append(value)
                 cols[2].append(t)
             self._buffered += len(metrics)
             if self._buffered >= self.batch_points:

@@ -1,15 +1,22 @@
-"""Bounded types for request fields, derived from the columns they are stored in (storage.limits).
+"""Bounds of request fields, derived from the columns they are stored in (storage.limits).
 
-`Text("runs.name")` is a string no longer than the column with no NUL; `Int("jobs.priority")`
-an integer the column holds on PostgreSQL (32-bit INTEGER); `Json()` a JSON value no deeper and no
-larger than storage.limits allows. The bounds appear in the OpenAPI schema (maxLength, minimum,
-maximum), and a value outside them is a 422 naming the field on SQLite and PostgreSQL alike.
+`Annotated[str, text_bounds("runs.name")]` is a string no longer than the column with no NUL;
+`Annotated[int, int_bounds("jobs.priority")]` an integer the column holds on PostgreSQL (32-bit
+INTEGER); `Annotated[dict[str, Any], json_bounds()]` a JSON value no deeper and no larger than
+storage.limits allows. The bounds appear in the OpenAPI schema (maxLength, minimum, maximum), and a
+value outside them is a 422 naming the field on SQLite and PostgreSQL alike.
+
+The functions return pydantic metadata, not types: a type checker reads the field's type from
+`Annotated`'s first argument, and a call cannot stand where it expects a type.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import Annotated, Any
 
+from annotated_types import GroupedMetadata
 from fastapi import Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import AfterValidator, Field
@@ -41,24 +48,32 @@ def _no_nul(v: str) -> str:
     return v
 
 
-def Text(column: str | None = None, *, min_length: int = 0) -> Any:  # noqa: N802
-    """A string that fits `column` ("table.column"; None: an unbounded TEXT column's API limit)
-    and has no NUL."""
+@dataclass(frozen=True)
+class _Bounds(GroupedMetadata):
+    """Several pieces of pydantic metadata as one `Annotated` argument (pydantic unpacks it)."""
+
+    items: tuple[Any, ...]
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(self.items)
+
+
+def text_bounds(column: str | None = None, *, min_length: int = 0) -> _Bounds:
+    """Fits `column` ("table.column"; None: an unbounded TEXT column's API limit) and has no NUL."""
     limit = max_length(column) if column is not None else MAX_TEXT_LENGTH
-    return Annotated[str, Field(min_length=min_length, max_length=limit), AfterValidator(_no_nul)]
+    return _Bounds((Field(min_length=min_length, max_length=limit), AfterValidator(_no_nul)))
 
 
-def Int(column: str, *, ge: int | None = None) -> Any:  # noqa: N802
-    """An integer that `column` ("table.column") holds on every database (`ge` narrows the lower
-    bound).
+def int_bounds(column: str, *, ge: int | None = None) -> Any:
+    """Held by `column` ("table.column") on every database (`ge` narrows the lower bound).
 
     Strict: JSON's true/false are not the integers 1/0 (pydantic's lax mode took them).
     """
     lo, hi = int_range(column)
-    return Annotated[int, Field(ge=lo if ge is None else max(lo, ge), le=hi, strict=True)]
+    return Field(ge=lo if ge is None else max(lo, ge), le=hi, strict=True)
 
 
-def _json_checker(max_depth: int, max_bytes: int):  # noqa: ANN202
+def _json_checker(max_depth: int, max_bytes: int) -> Callable[[Any], Any]:
     def check(v: Any) -> Any:
         problem = json_problem(v, max_depth, max_bytes)
         if problem is not None:
@@ -70,15 +85,14 @@ def _json_checker(max_depth: int, max_bytes: int):  # noqa: ANN202
     return check
 
 
-def Json(  # noqa: N802
-    kind: Any = dict[str, Any], max_depth: int = MAX_JSON_DEPTH, max_bytes: int = MAX_JSON_BYTES
-) -> Any:
-    """A JSON value of type `kind`, at most `max_depth` levels deep and `max_bytes` encoded."""
-    return Annotated[
-        kind,
-        AfterValidator(_json_checker(max_depth, max_bytes)),
-        Field(description=f"JSON, at most {max_depth} levels deep and {max_bytes} bytes"),
-    ]
+def json_bounds(max_depth: int = MAX_JSON_DEPTH, max_bytes: int = MAX_JSON_BYTES) -> _Bounds:
+    """At most `max_depth` levels deep and `max_bytes` encoded."""
+    return _Bounds(
+        (
+            AfterValidator(_json_checker(max_depth, max_bytes)),
+            Field(description=f"JSON, at most {max_depth} levels deep and {max_bytes} bytes"),
+        )
+    )
 
 
 def _param_keys_fit(v: dict[str, Any]) -> dict[str, Any]:
@@ -90,7 +104,7 @@ def _param_keys_fit(v: dict[str, Any]) -> dict[str, Any]:
     return v
 
 
-Config = Annotated[Json(), AfterValidator(_param_keys_fit)]
+Config = Annotated[dict[str, Any], json_bounds(), AfterValidator(_param_keys_fit)]
 """A run config or params: bounded JSON whose flattened keys fit the params table"""
 
 Tag = Annotated[str, Field(min_length=1, max_length=MAX_TAG_LENGTH), AfterValidator(_no_nul)]

@@ -59,7 +59,9 @@ async def _not_found(_: Request, exc: Exception) -> JSONResponse:
 
 async def _invalid_batch(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, InvalidBatch)
-    loc: list[str | int] = ["body"] + ([exc.field] if exc.field else [])
+    loc: list[str | int] = ["body"]
+    if exc.field:
+        loc.append(exc.field)
     return _detail(status.HTTP_422_UNPROCESSABLE_CONTENT, field_error(loc, str(exc)))
 
 
@@ -98,7 +100,7 @@ async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
     details = []
     for err in exc.errors():
         d = {k: v for k, v in err.items() if k not in ("input", "ctx", "url")}
-        if err["type"] == "json_value":  # backend.api.bounds.Json: the path inside the field
+        if err["type"] == "json_value":  # backend.api.bounds.json_bounds: the path inside the field
             d["loc"] = [*err["loc"], *err["ctx"]["where"]]
         if "input" in err and _echoable(err["input"]):
             d["input"] = err["input"]

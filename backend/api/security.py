@@ -23,7 +23,7 @@ from __future__ import annotations
 import hmac
 from collections.abc import Awaitable, Callable, MutableMapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 from urllib.parse import urlsplit
 
 from fastapi import FastAPI
@@ -74,8 +74,8 @@ class Policy:
     origins: frozenset[str]
     """other origins (scheme://host[:port]) whose pages may write"""
     token: str | None
-    auth: str
-    """"writes" or "all": which requests under /api need the token (when one is set)"""
+    auth: Literal["writes", "all"]
+    """which requests under /api need the token (when one is set)"""
 
     @classmethod
     def of(cls, settings: Settings) -> Policy:
@@ -85,6 +85,7 @@ class Policy:
         origins = frozenset(
             o.strip().lower().rstrip("/") for o in settings.allowed_origins.split(",") if o.strip()
         )
+        assert settings.auth is not None  # Settings' validator picks it from the token
         return cls(frozenset(hosts), origins, settings.api_token, settings.auth)
 
     def needs_token(self, method: str, path: str) -> bool:
@@ -203,8 +204,10 @@ def install(app: FastAPI, settings: Settings) -> None:
     build = app.openapi
 
     def openapi() -> dict[str, Any]:
-        if app.openapi_schema is None:
-            _declare_security(build(), policy)  # build() caches the schema on the app
-        return app.openapi_schema
+        schema = app.openapi_schema
+        if schema is None:
+            schema = build()  # build() caches the schema on the app: declared once
+            _declare_security(schema, policy)
+        return schema
 
     app.openapi = openapi  # type: ignore[method-assign]

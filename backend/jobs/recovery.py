@@ -22,6 +22,7 @@ import socket
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
+from pathlib import Path
 
 from backend.jobs.executor import Executor, Handle
 from backend.jobs.local import is_trainer_of, pid_alive, stop_orphan
@@ -83,7 +84,7 @@ class Recovery:
         on_lost: str,
         lost_after_s: float,
         grace_s: float,
-        log_file: Callable[[Job], object],
+        log_file: Callable[[Job], Path],
     ):
         if on_lost not in ON_LOST:
             raise ValueError(f"on_lost must be one of {', '.join(ON_LOST)}")
@@ -120,7 +121,9 @@ class Recovery:
 
     def _stop_survivor(self, job: Job) -> None:
         owner = WorkerId.parse(job.worker)
-        if owner and owner.host == self.me.host and is_trainer_of(job.pid, job.run_id):
+        if job.pid is None or owner is None or owner.host != self.me.host:
+            return
+        if is_trainer_of(job.pid, job.run_id):
             log.warning("job %s: stopping trainer pid %s left by %s", job.id, job.pid, owner)
             stop_orphan(job.pid, self.grace_s)
 

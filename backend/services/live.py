@@ -270,6 +270,7 @@ class LiveHub:
         run_ids = None
         if all(s.run_id is not None for s in self._subs):
             run_ids = sorted({s.run_id for s in self._subs if s.run_id is not None})
+        assert self._cursors is not None  # subscribe() sets them before it adds a subscriber
         points, events, cursors = await run_in_threadpool(
             self.store.changes_since, self._cursors[0], self._cursors[1], run_ids
         )

@@ -15,7 +15,10 @@ def run_migrations_online() -> None:
     if connection is not None:
         _run(connection)
         return
-    engine = make_engine(config.get_main_option("sqlalchemy.url"))
+    url = config.get_main_option("sqlalchemy.url")
+    if url is None:
+        raise SystemExit("no sqlalchemy.url to migrate; use storage.migrate.upgrade(url)")
+    engine = make_engine(url)
     engine.pool = pool.NullPool(engine.pool._creator)  # noqa: SLF001 - one-off connection
     with engine.begin() as conn:
         _run(conn)

@@ -34,7 +34,7 @@ def test_two_schedulers_never_claim_the_same_job(db_url: str, data_dir: Path) ->
         t.join(60)
     assert sorted(got["a"] + got["b"]) == sorted(ids)  # every job once, none twice
     assert not set(got["a"]) & set(got["b"])
-    jobs, _ = a.list(limit=100)
+    jobs, _ = a.list_jobs(limit=100)
     assert {j.state for j in jobs} == {"running"} and {j.attempts for j in jobs} == {1}
     for q in (a, b):
         q.store.close()

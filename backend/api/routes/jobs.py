@@ -75,7 +75,7 @@ def list_jobs(
         if s not in JOB_STATES:
             msg = f"unknown state {s!r}; allowed: {', '.join(JOB_STATES)}"
             raise RequestValidationError(field_error(["query", "state"], msg))
-    found, count = jobs.queue.list(states, experiment_id, sweep_id, run_id, limit, offset)
+    found, count = jobs.queue.list_jobs(states, experiment_id, sweep_id, run_id, limit, offset)
     return JobsPublic(data=[JobPublic(**j) for j in jobs.public(found)], count=count)
 
 

@@ -154,9 +154,16 @@ def _pareto_file(store: Store, runs: list, rid: str) -> FileResponse:
     tmp = Path(tempfile.mkdtemp(prefix="anycost-pareto-"))
     path = tmp / f"{rid}.rrd"
     write_pareto(path, points, rid)
-    cleanup = BackgroundTask(lambda: (path.unlink(missing_ok=True), tmp.rmdir()))
+
+    def cleanup() -> None:
+        path.unlink(missing_ok=True)
+        tmp.rmdir()
+
     return FileResponse(
-        path, media_type="application/octet-stream", headers=RRD_HEADERS, background=cleanup
+        path,
+        media_type="application/octet-stream",
+        headers=RRD_HEADERS,
+        background=BackgroundTask(cleanup),
     )
 
 

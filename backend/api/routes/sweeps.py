@@ -80,7 +80,7 @@ def cancel_sweep(sweep_id: IdPath, jobs: JobsDep) -> SweepPublic:
 
 
 def _jobs_of(jobs: JobsRuntime, sweep_id: int) -> list[Job]:
-    found, _ = jobs.queue.list(sweep_id=sweep_id, limit=1_000_000)
+    found, _ = jobs.queue.list_jobs(sweep_id=sweep_id, limit=1_000_000)
     return sorted(found, key=lambda j: j.id)
 
 

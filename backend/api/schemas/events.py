@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.bounds import Int, Json, Text
+from backend.api.bounds import int_bounds, json_bounds, text_bounds
 
 
 class EventCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    kind: Text("events.kind", min_length=1)
-    step: Int("events.step", ge=0) | None = None
-    payload: Json() = Field(default_factory=dict)
+    kind: Annotated[str, text_bounds("events.kind", min_length=1)]
+    step: Annotated[int, int_bounds("events.step", ge=0)] | None = None
+    payload: Annotated[dict[str, Any], json_bounds()] = Field(default_factory=dict)
 
 
 class EventPublic(BaseModel):

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import BaseModel, ConfigDict
 
-from backend.api.bounds import Text
+from backend.api.bounds import text_bounds
 
 
 class ExperimentCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: Text("experiments.name", min_length=1)
-    description: Text() | None = None
+    name: Annotated[str, text_bounds("experiments.name", min_length=1)]
+    description: Annotated[str, text_bounds()] | None = None
 
 
 class ExperimentPublic(BaseModel):

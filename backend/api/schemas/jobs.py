@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.bounds import Int, Json, Tags, Text
+from backend.api.bounds import Tags, int_bounds, json_bounds, text_bounds
 
 JobState = Literal["queued", "running", "cancelling", "succeeded", "failed", "cancelled"]
 
@@ -14,12 +14,12 @@ JobState = Literal["queued", "running", "cancelling", "succeeded", "failed", "ca
 class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    config: Json() = Field(default_factory=dict)
+    config: Annotated[dict[str, Any], json_bounds()] = Field(default_factory=dict)
     """a TrainConfig (GET /api/jobs/schema); omitted fields take the task preset's values"""
-    experiment: Text("experiments.name", min_length=1) = "default"
-    name: Text("runs.name") | None = None
+    experiment: Annotated[str, text_bounds("experiments.name", min_length=1)] = "default"
+    name: Annotated[str, text_bounds("runs.name")] | None = None
     tags: Tags = Field(default_factory=list)
-    priority: Int("jobs.priority") = 0
+    priority: Annotated[int, int_bounds("jobs.priority")] = 0
     """higher runs first; equal priorities run in submission order"""
 
 

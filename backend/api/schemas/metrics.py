@@ -3,9 +3,11 @@ these models point by point, see routes/metrics.py)."""
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import BaseModel, ConfigDict
 
-from backend.api.bounds import Int
+from backend.api.bounds import int_bounds
 
 # A metric value on the wire: a number, or "nan"/"inf"/"-inf" (JSON has no non-finite numbers).
 MetricValue = float | str | None
@@ -29,7 +31,7 @@ class MetricsWritten(BaseModel):
 class MetricsRewind(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    after_step: Int("metrics.step_max", ge=-1)
+    after_step: Annotated[int, int_bounds("metrics.step_max", ge=-1)]
     """drop the run's points with a step greater than this (-1: all of them)"""
 
 

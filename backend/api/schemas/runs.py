@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.bounds import Config, Int, Tags, Text
+from backend.api.bounds import Config, Tags, int_bounds, text_bounds
 from backend.api.schemas.metrics import MetricSummary
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -15,24 +15,24 @@ RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    experiment: Text("experiments.name", min_length=1) = "default"
+    experiment: Annotated[str, text_bounds("experiments.name", min_length=1)] = "default"
     """experiment name; created when it does not exist"""
-    name: Text("runs.name") | None = None
+    name: Annotated[str, text_bounds("runs.name")] | None = None
     config: Config = Field(default_factory=dict)
     tags: Tags = Field(default_factory=list)
-    notes: Text() | None = None
-    seed: Int("runs.seed") | None = None
-    task: Text("runs.task") | None = None
-    method: Text("runs.method") | None = None
+    notes: Annotated[str, text_bounds()] | None = None
+    seed: Annotated[int, int_bounds("runs.seed")] | None = None
+    task: Annotated[str, text_bounds("runs.task")] | None = None
+    method: Annotated[str, text_bounds("runs.method")] | None = None
     status: RunStatus = "queued"
 
 
 class RunUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: Text("runs.name") | None = None
+    name: Annotated[str, text_bounds("runs.name")] | None = None
     tags: Tags | None = None
-    notes: Text() | None = None
+    notes: Annotated[str, text_bounds()] | None = None
     status: RunStatus | None = None
 
 

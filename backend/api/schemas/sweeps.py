@@ -2,29 +2,29 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.bounds import Int, Json, Text
+from backend.api.bounds import int_bounds, json_bounds, text_bounds
 from backend.api.schemas.jobs import JobState, Progress
 
 
 class SweepCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    preset: Text("sweeps.preset") | None = None
+    preset: Annotated[str, text_bounds("sweeps.preset")] | None = None
     """a named preset (GET /api/sweeps/presets): table-1, table-2 or table-3"""
-    base: Json() = Field(default_factory=dict)
+    base: Annotated[dict[str, Any], json_bounds()] = Field(default_factory=dict)
     """config values shared by every job (laid over the preset's)"""
-    grid: Json(dict[str, list[Any]]) = Field(default_factory=dict)
+    grid: Annotated[dict[str, list[Any]], json_bounds()] = Field(default_factory=dict)
     """field → values; the sweep is every combination that applies"""
     seeds: int = Field(4, ge=1, le=100)
     """with a preset: seeds 0 … seeds−1 (the paper averages over 4)"""
-    name: Text("sweeps.name") | None = None
-    experiment: Text("experiments.name", min_length=1) | None = None
+    name: Annotated[str, text_bounds("sweeps.name")] | None = None
+    experiment: Annotated[str, text_bounds("experiments.name", min_length=1)] | None = None
     """experiment of the sweep's runs (default: the sweep's name or preset, made unique)"""
-    priority: Int("jobs.priority") = 0
+    priority: Annotated[int, int_bounds("jobs.priority")] = 0
 
 
 class SweepJob(BaseModel):
