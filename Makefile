@@ -23,14 +23,19 @@ frontend:
 		cd frontend && $(NPM) ci --no-audit --no-fund --loglevel=error && $(NPM) run build --silent; \
 	fi
 
+# The frontend's checks (tsc --noEmit, prettier --check) need its node_modules: npm ci if missing.
 lint:
 	$(UV) run ruff check .
 	$(UV) run ruff format --check .
 	$(UV) run mypy
+	@if [ -f frontend/package.json ]; then cd frontend && \
+		{ [ -d node_modules ] || $(NPM) ci --no-audit --no-fund --loglevel=error; } && \
+		$(NPM) run --silent lint; fi
 
 format:
 	$(UV) run ruff format .
 	$(UV) run ruff check --fix .
+	@if [ -f frontend/package.json ]; then cd frontend && $(NPM) run --silent format; fi
 
 bench:
 	$(UV) run python bench/ingest.py --quick
