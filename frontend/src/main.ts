@@ -26,13 +26,23 @@ const nav = document.getElementById("nav")!;
 const drawNav = () => {
   const ids = getSelection();
   const link = (name: string, href: string, label: string) =>
-    h("a", { href, class: currentRoute() === name || (name === "runs" && currentRoute() === "run") ? "active" : "" }, label);
-  mount(nav,
+    h(
+      "a",
+      {
+        href,
+        class:
+          currentRoute() === name || (name === "runs" && currentRoute() === "run") ? "active" : "",
+      },
+      label,
+    );
+  mount(
+    nav,
     link("runs", "/runs", "Runs"),
     link("compare", ids.length ? `/compare?ids=${ids.join(",")}` : "/compare", "Compare"),
     link("pareto", "/pareto", "Pareto"),
     link("tables", "/tables", "Tables"),
-    link("launch", "/launch", "Launch"));
+    link("launch", "/launch", "Launch"),
+  );
 };
 onRoute(drawNav);
 window.addEventListener("anycost:selection", drawNav);
@@ -40,7 +50,12 @@ window.addEventListener("anycost:selection", drawNav);
 const live = document.getElementById("live")!;
 onStreamState((s) => {
   live.className = `live live-${s}`;
-  live.title = s === "live" ? "live: connected to the stream" : s === "connecting" ? "live: reconnecting…" : "live stream off";
+  live.title =
+    s === "live"
+      ? "live: connected to the stream"
+      : s === "connecting"
+        ? "live: reconnecting…"
+        : "live stream off";
   live.textContent = s === "live" ? "live" : s === "connecting" ? "reconnecting" : "";
 });
 

@@ -85,12 +85,29 @@ export function startRouter(el: HTMLElement): void {
   // In-app links navigate without a page load; modified clicks keep their browser meaning.
   document.addEventListener("click", (e) => {
     const a = (e.target as Element).closest?.("a");
-    if (!a || e.defaultPrevented || e.button !== 0 || e.metaKey || e.ctrlKey || e.shiftKey || e.altKey) return;
+    if (
+      !a ||
+      e.defaultPrevented ||
+      e.button !== 0 ||
+      e.metaKey ||
+      e.ctrlKey ||
+      e.shiftKey ||
+      e.altKey
+    )
+      return;
     const href = a.getAttribute("href");
-    if (!href || !href.startsWith("/") || href.startsWith("/api/") || a.hasAttribute("download") || a.target) return;
+    if (
+      !href ||
+      !href.startsWith("/") ||
+      href.startsWith("/api/") ||
+      a.hasAttribute("download") ||
+      a.target
+    )
+      return;
     e.preventDefault();
     navigate(href);
   });
-  if (location.pathname === "/" || location.pathname === "/index.html") history.replaceState(null, "", "/runs");
+  if (location.pathname === "/" || location.pathname === "/index.html")
+    history.replaceState(null, "", "/runs");
   render();
 }

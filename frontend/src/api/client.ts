@@ -106,8 +106,10 @@ export const api = {
   listRuns: (f: RunFilters = {}, limit = 1000, signal?: AbortSignal) =>
     get<Json<"/api/runs">>(withQuery("/api/runs", { ...runFilterQuery(f), limit }), signal),
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),
-  getRun: (id: number, signal?: AbortSignal) => get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),
-  metricKeys: (id: number) => get<Json<"/api/runs/{run_id}/metric-keys">>(`/api/runs/${id}/metric-keys`),
+  getRun: (id: number, signal?: AbortSignal) =>
+    get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),
+  metricKeys: (id: number) =>
+    get<Json<"/api/runs/{run_id}/metric-keys">>(`/api/runs/${id}/metric-keys`),
   runMetrics: (id: number, q: SeriesQuery = {}, signal?: AbortSignal) =>
     get<Json<"/api/runs/{run_id}/metrics">>(withQuery(`/api/runs/${id}/metrics`, { ...q }), signal),
   metrics: (ids: readonly number[], q: SeriesQuery = {}, signal?: AbortSignal) =>
@@ -117,7 +119,8 @@ export const api = {
     get<Json<"/api/runs/{run_id}/events">>(withQuery(`/api/runs/${id}/events`, { kind })),
   fileUrl: (id: number, path: string) =>
     `/api/runs/${id}/files/${path.split("/").map(encodeURIComponent).join("/")}`,
-  metricsCsvUrl: (id: number, keys?: readonly string[]) => withQuery(`/api/runs/${id}/metrics.csv`, { keys }),
+  metricsCsvUrl: (id: number, keys?: readonly string[]) =>
+    withQuery(`/api/runs/${id}/metrics.csv`, { keys }),
   tasks: () => get<{ data: TaskSpec[]; count: number }>("/api/tasks"),
 
   // -- jobs and sweeps (backend/api/routes/jobs.py, sweeps.py) -------------------------------
@@ -129,7 +132,8 @@ export const api = {
     post<Posted<"/api/jobs", 201>>("/api/jobs", body),
   cancelJob: (id: number) => post<Posted<"/api/jobs/{job_id}/cancel">>(`/api/jobs/${id}/cancel`),
   retryJob: (id: number) => post<Posted<"/api/jobs/{job_id}/retry">>(`/api/jobs/${id}/retry`),
-  jobLogs: (id: number, tail = 200) => get<Json<"/api/jobs/{job_id}/logs">>(withQuery(`/api/jobs/${id}/logs`, { tail })),
+  jobLogs: (id: number, tail = 200) =>
+    get<Json<"/api/jobs/{job_id}/logs">>(withQuery(`/api/jobs/${id}/logs`, { tail })),
   jobLogStreamUrl: (id: number, tail = 200) => withQuery(`/api/jobs/${id}/logs/stream`, { tail }),
   presets: () => get<Json<"/api/sweeps/presets">>("/api/sweeps/presets"),
   createSweep: (body: SweepRequest) => post<Posted<"/api/sweeps", 201>>("/api/sweeps", body),

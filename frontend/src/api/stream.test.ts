@@ -13,7 +13,8 @@ class FakeEventSource {
     this.listeners.set(kind, [...(this.listeners.get(kind) ?? []), fn]);
   }
   emit(kind: string, data: unknown): void {
-    for (const fn of this.listeners.get(kind) ?? []) fn({ data: JSON.stringify(data) } as MessageEvent);
+    for (const fn of this.listeners.get(kind) ?? [])
+      fn({ data: JSON.stringify(data) } as MessageEvent);
   }
   close(): void {}
 }
@@ -25,8 +26,18 @@ describe("subscribe", () => {
     vi.stubGlobal("EventSource", FakeEventSource);
     const resync = vi.fn();
     const close = subscribe("/api/runs/3/stream", { resync });
-    FakeEventSource.last.emit("resync", { run_id: 3, reason: "rewind", after_step: 150, discarded: 12 });
-    expect(resync).toHaveBeenCalledWith({ run_id: 3, reason: "rewind", after_step: 150, discarded: 12 });
+    FakeEventSource.last.emit("resync", {
+      run_id: 3,
+      reason: "rewind",
+      after_step: 150,
+      discarded: 12,
+    });
+    expect(resync).toHaveBeenCalledWith({
+      run_id: 3,
+      reason: "rewind",
+      after_step: 150,
+      discarded: 12,
+    });
     close();
 
     const reconnected = vi.fn();

@@ -42,19 +42,24 @@ export function subscribe(url: string, h: StreamHandlers): () => void {
   let wasOpen = false;
   open.set(es, false);
   notify();
-  const parse = <T>(fn: ((v: T) => void) | undefined) => (ev: MessageEvent) => {
-    if (!fn) return;
-    try {
-      fn(JSON.parse(ev.data) as T);
-    } catch (e) {
-      console.warn("bad stream message", e);
-    }
-  };
+  const parse =
+    <T>(fn: ((v: T) => void) | undefined) =>
+    (ev: MessageEvent) => {
+      if (!fn) return;
+      try {
+        fn(JSON.parse(ev.data) as T);
+      } catch (e) {
+        console.warn("bad stream message", e);
+      }
+    };
   es.addEventListener("metrics", parse(h.metrics));
   es.addEventListener("status", parse(h.status));
   es.addEventListener("artifact", parse(h.artifact));
   es.addEventListener("event", parse(h.event));
-  es.addEventListener("resync", parse<StreamResync>((r) => (h.resync ? h.resync(r) : h.reconnected?.())));
+  es.addEventListener(
+    "resync",
+    parse<StreamResync>((r) => (h.resync ? h.resync(r) : h.reconnected?.())),
+  );
   // `ready` comes once the server has registered the subscription (onopen fires when headers
   // arrive, which can be a moment earlier): history read over REST after it misses no point.
   es.addEventListener("ready", () => {

@@ -64,7 +64,10 @@ export const RUN_STATUSES: readonly RunStatus[] = [
 /** Live stream payloads (SSE `data:` of each event kind; see backend/api/routes/stream.py). */
 export interface StreamMetrics {
   run_id: number;
-  series: Record<string, { step: number[]; value: (number | string | null)[]; wall_time?: number[] }>;
+  series: Record<
+    string,
+    { step: number[]; value: (number | string | null)[]; wall_time?: number[] }
+  >;
 }
 export interface StreamStatus {
   run_id: number;

@@ -31,8 +31,15 @@ export interface ScatterSpec {
 
 export function scatterChart(el: HTMLElement, spec: ScatterSpec): uPlot {
   const t = chartTheme();
-  const axis = { stroke: t.axis, grid: { stroke: t.grid, width: 1 }, ticks: { stroke: t.grid, width: 1 }, font: t.font };
-  const pts = spec.points.filter((p) => Number.isFinite(p.x) && Number.isFinite(p.y) && (!spec.logX || p.x > 0));
+  const axis = {
+    stroke: t.axis,
+    grid: { stroke: t.grid, width: 1 },
+    ticks: { stroke: t.grid, width: 1 },
+    font: t.font,
+  };
+  const pts = spec.points.filter(
+    (p) => Number.isFinite(p.x) && Number.isFinite(p.y) && (!spec.logX || p.x > 0),
+  );
   const xs = [...new Set(pts.map((p) => p.x))].sort((a, b) => a - b);
   const at = new Map(xs.map((x, i) => [x, i]));
   const cols: (number | null)[][] = spec.groups.map(() => new Array(xs.length).fill(null));
@@ -56,9 +63,20 @@ export function scatterChart(el: HTMLElement, spec: ScatterSpec): uPlot {
           points: { show: true, size: 9, fill: g.color, stroke: g.color },
           value: (_u: uPlot, v: number | null) => fmtNum(v),
         })),
-        { label: "frontier", stroke: t.axis, width: 1.5, dash: [6, 4], spanGaps: true, points: { show: false }, value: (_u: uPlot, v: number | null) => fmtNum(v) },
+        {
+          label: "frontier",
+          stroke: t.axis,
+          width: 1.5,
+          dash: [6, 4],
+          spanGaps: true,
+          points: { show: false },
+          value: (_u: uPlot, v: number | null) => fmtNum(v),
+        },
       ],
-      scales: { x: { time: false, ...(spec.logX ? { distr: 3, log: 10 } : {}) }, y: { auto: true } },
+      scales: {
+        x: { time: false, ...(spec.logX ? { distr: 3, log: 10 } : {}) },
+        y: { auto: true },
+      },
       axes: [
         { ...axis, label: spec.xLabel, values: (_u, v) => fmtTicks(v) },
         { ...axis, label: spec.yLabel, size: 60, values: (_u, v) => fmtTicks(v) },
@@ -90,7 +108,11 @@ export function scatterChart(el: HTMLElement, spec: ScatterSpec): uPlot {
     const p = nearest(e);
     u.over.style.cursor = p ? "pointer" : "default";
     if (!p) return spec.hover(null, 0, 0);
-    spec.hover(p, u.valToPos(p.x, "x") + u.over.offsetLeft, u.valToPos(p.y, "y") + u.over.offsetTop);
+    spec.hover(
+      p,
+      u.valToPos(p.x, "x") + u.over.offsetLeft,
+      u.valToPos(p.y, "y") + u.over.offsetTop,
+    );
   });
   u.over.addEventListener("mouseleave", () => spec.hover(null, 0, 0));
   u.over.addEventListener("click", (e) => {

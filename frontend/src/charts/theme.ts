@@ -2,9 +2,18 @@
 
 /** Categorical colours that stay readable on both light and dark backgrounds. */
 export const PALETTE = [
-  "#3b82f6", "#ef4444", "#10b981", "#f59e0b", "#8b5cf6",
-  "#ec4899", "#14b8a6", "#84cc16", "#f97316", "#6366f1",
-  "#06b6d4", "#a855f7",
+  "#3b82f6",
+  "#ef4444",
+  "#10b981",
+  "#f59e0b",
+  "#8b5cf6",
+  "#ec4899",
+  "#14b8a6",
+  "#84cc16",
+  "#f97316",
+  "#6366f1",
+  "#06b6d4",
+  "#a855f7",
 ];
 
 export function color(i: number): string {

@@ -58,9 +58,17 @@ export class ChartGroup {
   /** A new chart in `el` (which sets its width). */
   add(el: HTMLElement, spec: ChartSpec, data: Columns): uPlot {
     const t = chartTheme();
-    const axis = { stroke: t.axis, grid: { stroke: t.grid, width: 1 }, ticks: { stroke: t.grid, width: 1 }, font: t.font };
+    const axis = {
+      stroke: t.axis,
+      grid: { stroke: t.grid, width: 1 },
+      ticks: { stroke: t.grid, width: 1 },
+      font: t.font,
+    };
     const series: uPlot.Series[] = [
-      { label: spec.xTime ? "elapsed" : "step", value: (_u, v) => (v == null ? "–" : spec.xTime ? fmtDuration(v) : String(v)) },
+      {
+        label: spec.xTime ? "elapsed" : "step",
+        value: (_u, v) => (v == null ? "–" : spec.xTime ? fmtDuration(v) : String(v)),
+      },
       ...spec.lines.map((l) => ({
         label: l.label,
         stroke: l.faint ? withAlpha(l.color, 0.25) : l.color,
@@ -78,7 +86,10 @@ export class ChartGroup {
       width: Math.max(el.clientWidth, 200),
       height: spec.height ?? 190,
       series,
-      bands: spec.bands?.map((b) => ({ series: [b.upper, b.lower] as [number, number], fill: withAlpha(b.color, 0.18) })),
+      bands: spec.bands?.map((b) => ({
+        series: [b.upper, b.lower] as [number, number],
+        fill: withAlpha(b.color, 0.18),
+      })),
       scales: {
         x: { time: false },
         y: spec.logY ? { distr: 3, log: 10 } : { auto: true },
@@ -100,7 +111,8 @@ export class ChartGroup {
     const u = new uPlot(opts, data as uPlot.AlignedData, el);
     spec.lines.forEach((l, i) => {
       if (l.legend === false) {
-        const row = u.root.querySelectorAll(".u-legend .u-series")[i + 1] as HTMLElement | undefined;
+        const row = u.root.querySelectorAll(".u-legend .u-series")[i + 1] as
+          HTMLElement | undefined;
         if (row) row.style.display = "none";
       }
     });
@@ -120,10 +132,11 @@ export class ChartGroup {
 
   remove(u: uPlot): void {
     this.charts.delete(u);
-    for (const [el, c] of this.byEl) if (c === u) {
-      this.ro.unobserve(el);
-      this.byEl.delete(el);
-    }
+    for (const [el, c] of this.byEl)
+      if (c === u) {
+        this.ro.unobserve(el);
+        this.byEl.delete(el);
+      }
     u.destroy();
   }
 
@@ -154,7 +167,9 @@ export class ChartGroup {
  * defines `window.__anycostDrawn(title, lastStep, points)` is told the newest x it shows.
  */
 function reportDrawn(title: string, u: uPlot): void {
-  const hook = (window as { __anycostDrawn?: (title: string, lastX: number | null, points: number) => void }).__anycostDrawn;
+  const hook = (
+    window as { __anycostDrawn?: (title: string, lastX: number | null, points: number) => void }
+  ).__anycostDrawn;
   if (!hook) return;
   const xs = u.data[0];
   hook(title, xs.length ? (xs[xs.length - 1] as number) : null, xs.length);

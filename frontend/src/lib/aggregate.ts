@@ -83,7 +83,11 @@ export function aggregateSeeds(curves: readonly Curve[], maxPoints = 1000): Band
 }
 
 /** Mean and population std of plain numbers (undefined ones skipped). */
-export function meanStd(values: readonly (number | undefined)[]): { mean: number; std: number; n: number } {
+export function meanStd(values: readonly (number | undefined)[]): {
+  mean: number;
+  std: number;
+  n: number;
+} {
   const v = values.filter((x): x is number => x !== undefined && Number.isFinite(x));
   if (!v.length) return { mean: NaN, std: NaN, n: 0 };
   const mean = v.reduce((a, b) => a + b, 0) / v.length;

@@ -4,7 +4,9 @@ import { CurveSet, chartColumns, groupKeys, isRewardKey } from "./curves";
 describe("CurveSet", () => {
   it("grows with live points and reports new keys", () => {
     const cs = new CurveSet();
-    expect(cs.add({ "eval/reward": { step: [10, 20], value: [0.1, "nan"], wall_time: [100, 101] } })).toEqual(["eval/reward"]);
+    expect(
+      cs.add({ "eval/reward": { step: [10, 20], value: [0.1, "nan"], wall_time: [100, 101] } }),
+    ).toEqual(["eval/reward"]);
     expect(cs.add({ "eval/reward": { step: [30], value: [0.3], wall_time: [102] } })).toEqual([]);
     expect(cs.count("eval/reward")).toBe(3);
     expect(cs.get("eval/reward", "step")).toEqual({ x: [10, 20, 30], y: [0.1, null, 0.3] });
@@ -31,9 +33,24 @@ describe("chartColumns", () => {
 
 describe("groupKeys", () => {
   it("puts eval first with the headline keys on top, then the other prefixes", () => {
-    const g = groupKeys(["train/loss", "diag/q_r_bias", "eval/penalty", "eval/sampled/reward_full", "lagrange/lambda", "eval/reward", "misc"]);
+    const g = groupKeys([
+      "train/loss",
+      "diag/q_r_bias",
+      "eval/penalty",
+      "eval/sampled/reward_full",
+      "lagrange/lambda",
+      "eval/reward",
+      "misc",
+    ]);
     // the diagnostics (critic bias, λ' at its clamp) right after the multiplier they explain
-    expect(g.map((x) => x.group)).toEqual(["eval", "eval/sampled", "lagrange", "diag", "train", "other"]);
+    expect(g.map((x) => x.group)).toEqual([
+      "eval",
+      "eval/sampled",
+      "lagrange",
+      "diag",
+      "train",
+      "other",
+    ]);
     expect(g[0].keys).toEqual(["eval/reward", "eval/penalty"]);
   });
   it("knows which charts get the bound", () => {

@@ -27,7 +27,8 @@ export class CurveSet {
   /** The earliest wall time of any point: the run's start for a relative time axis. */
   t0(): number {
     let t = Infinity;
-    for (const c of this.curves.values()) if (c.wall_time.x.length) t = Math.min(t, c.wall_time.x[0]);
+    for (const c of this.curves.values())
+      if (c.wall_time.x.length) t = Math.min(t, c.wall_time.x[0]);
     return Number.isFinite(t) ? t : 0;
   }
 
@@ -84,11 +85,22 @@ export function chartColumns(
 ): [number[], ...(number | null)[][]] {
   const raw = logY ? c.y.map((v) => (v !== null && v > 0 ? v : null)) : c.y;
   const cols: [number[], ...(number | null)[][]] = [c.x, raw, ema(raw, weight)];
-  if (bound !== null && bound !== undefined && Number.isFinite(bound)) cols.push(c.x.map(() => bound));
+  if (bound !== null && bound !== undefined && Number.isFinite(bound))
+    cols.push(c.x.map(() => bound));
   return cols;
 }
 
-const PREFIX_ORDER = ["eval", "lagrange", "diag", "critic", "mpo", "policy", "train", "env", "learner"];
+const PREFIX_ORDER = [
+  "eval",
+  "lagrange",
+  "diag",
+  "critic",
+  "mpo",
+  "policy",
+  "train",
+  "env",
+  "learner",
+];
 const HEADLINE_FIRST = ["eval/reward", "eval/penalty", "eval/overshoot"];
 
 /** The section a key's chart goes in: everything before its last "/" ("other" when none). */
@@ -108,7 +120,9 @@ export function groupKeys(keys: readonly string[]): { group: string; keys: strin
   const rank = (g: string) => {
     const top = g.split("/")[0];
     const i = PREFIX_ORDER.indexOf(top);
-    return (i < 0 ? PREFIX_ORDER.length : i) * 1000 + (g.includes("z=") ? 500 : 0) + g.split("/").length;
+    return (
+      (i < 0 ? PREFIX_ORDER.length : i) * 1000 + (g.includes("z=") ? 500 : 0) + g.split("/").length
+    );
   };
   const keyRank = (k: string) => {
     const i = HEADLINE_FIRST.indexOf(k);
@@ -116,5 +130,10 @@ export function groupKeys(keys: readonly string[]): { group: string; keys: strin
   };
   return [...groups.entries()]
     .sort(([a], [b]) => rank(a) - rank(b) || a.localeCompare(b, undefined, { numeric: true }))
-    .map(([group, ks]) => ({ group, keys: ks.sort((a, b) => keyRank(a) - keyRank(b) || a.localeCompare(b, undefined, { numeric: true })) }));
+    .map(([group, ks]) => ({
+      group,
+      keys: ks.sort(
+        (a, b) => keyRank(a) - keyRank(b) || a.localeCompare(b, undefined, { numeric: true }),
+      ),
+    }));
 }

@@ -26,6 +26,11 @@ describe("fmtNum and friends", () => {
   it("formats durations and quotes CSV cells", () => {
     expect(fmtDuration(65)).toBe("1m 05s");
     expect(fmtDuration(3725)).toBe("1h 02m");
-    expect(toCsv([["a,b", 'q"'], [1, null]])).toBe('"a,b","q"""\n1,\n');
+    expect(
+      toCsv([
+        ["a,b", 'q"'],
+        [1, null],
+      ]),
+    ).toBe('"a,b","q"""\n1,\n');
   });
 });

@@ -49,7 +49,11 @@ export function fmtTicks(vals: readonly (number | null)[]): string[] {
   if (top !== 0 && top < 1e-3) return vals.map((v) => (v === null ? "" : v.toExponential(1)));
   const scaled = finite.map((v) => v / div);
   let d = 0;
-  while (d < 6 && scaled.some((v) => Math.abs(Number(v.toFixed(d)) - v) > 1e-9 * Math.max(Math.abs(v), 1e-3))) d++;
+  while (
+    d < 6 &&
+    scaled.some((v) => Math.abs(Number(v.toFixed(d)) - v) > 1e-9 * Math.max(Math.abs(v), 1e-3))
+  )
+    d++;
   return vals.map((v) => {
     if (v === null) return "";
     const t = (v / div).toFixed(d);

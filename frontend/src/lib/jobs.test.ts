@@ -2,7 +2,8 @@ import { describe, expect, it } from "vitest";
 import type { Job } from "../api/types";
 import { canCancel, canRetry, jobsByRun } from "./jobs";
 
-const job = (id: number, run_id: number | null, state: Job["state"] = "running") => ({ id, run_id, state }) as Job;
+const job = (id: number, run_id: number | null, state: Job["state"] = "running") =>
+  ({ id, run_id, state }) as Job;
 
 describe("jobsByRun", () => {
   it("keeps the newest job of each run and skips jobs without a run", () => {
@@ -15,7 +16,15 @@ describe("jobsByRun", () => {
 
 describe("job actions", () => {
   it("cancels what has not ended and retries what failed or was cancelled", () => {
-    expect(["queued", "running", "cancelling", "succeeded", "failed", "cancelled"].filter((s) => canCancel(s as Job["state"]))).toEqual(["queued", "running"]);
-    expect(["queued", "running", "cancelling", "succeeded", "failed", "cancelled"].filter((s) => canRetry(s as Job["state"]))).toEqual(["failed", "cancelled"]);
+    expect(
+      ["queued", "running", "cancelling", "succeeded", "failed", "cancelled"].filter((s) =>
+        canCancel(s as Job["state"]),
+      ),
+    ).toEqual(["queued", "running"]);
+    expect(
+      ["queued", "running", "cancelling", "succeeded", "failed", "cancelled"].filter((s) =>
+        canRetry(s as Job["state"]),
+      ),
+    ).toEqual(["failed", "cancelled"]);
   });
 });

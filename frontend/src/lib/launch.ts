@@ -30,12 +30,25 @@ export interface FieldSpec {
 }
 
 const GROUP_OF: Record<string, FieldGroup> = {
-  task: "what", method: "what", bound: "what", alpha: "what", target: "what", target_range: "what",
-  seed: "run", steps: "run", actors: "run",
-  eval_every: "eval", eval_episodes: "eval", eval_max_steps: "eval", eval_grid: "eval",
+  task: "what",
+  method: "what",
+  bound: "what",
+  alpha: "what",
+  target: "what",
+  target_range: "what",
+  seed: "run",
+  steps: "run",
+  actors: "run",
+  eval_every: "eval",
+  eval_episodes: "eval",
+  eval_max_steps: "eval",
+  eval_grid: "eval",
 };
 const LABELS: Record<string, string> = {
-  bound: "bound r̄", alpha: "α", target: "target z (m/s)", target_range: "target range [lo, hi]",
+  bound: "bound r̄",
+  alpha: "α",
+  target: "target z (m/s)",
+  target_range: "target range [lo, hi]",
   seed: "seeds",
 };
 /** fields shown filled with their default; the rest start empty (omitted → the task's preset) */
@@ -53,7 +66,8 @@ function kindOf(p: SchemaProp): { kind: FieldKind; nullable: boolean } {
   if (main.type === "integer") return { kind: "int", nullable };
   if (main.type === "number") return { kind: "float", nullable };
   if (main.type === "boolean") return { kind: "bool", nullable };
-  if (main.type === "array") return { kind: main.prefixItems?.length === 2 ? "pair" : "list", nullable };
+  if (main.type === "array")
+    return { kind: main.prefixItems?.length === 2 ? "pair" : "list", nullable };
   return { kind: "text", nullable };
 }
 
@@ -96,7 +110,11 @@ export function formFields(schema: ConfigSchema): FieldSpec[] {
 }
 
 /** Which of the objective's fields the task and method use (the others are hidden, not sent). */
-export function usedFields(task: TaskSpec | undefined, method: string, conditional: boolean): Set<string> {
+export function usedFields(
+  task: TaskSpec | undefined,
+  method: string,
+  conditional: boolean,
+): Set<string> {
   const used = new Set<string>();
   if (ALPHA_METHODS.includes(method)) used.add("alpha");
   if (!BOUND_METHODS.includes(method)) return used;
@@ -117,7 +135,10 @@ export function parseSeeds(text: string): unknown[] {
 }
 
 function splitList(t: string): string[] {
-  return t.split(/[,\s]+/).map((s) => s.trim()).filter(Boolean);
+  return t
+    .split(/[,\s]+/)
+    .map((s) => s.trim())
+    .filter(Boolean);
 }
 
 function numberOrText(s: string): unknown {
@@ -148,7 +169,11 @@ export interface LaunchRequest {
 }
 
 /** Build what to POST from the fields' text; `sent` limits it to the fields shown. */
-export function buildLaunch(specs: readonly FieldSpec[], text: Record<string, string>, sent: (name: string) => boolean): LaunchRequest {
+export function buildLaunch(
+  specs: readonly FieldSpec[],
+  text: Record<string, string>,
+  sent: (name: string) => boolean,
+): LaunchRequest {
   const base: Record<string, unknown> = {};
   const grid: Record<string, unknown[]> = {};
   for (const spec of specs) {
@@ -185,7 +210,8 @@ export function fieldErrors(detail: unknown, fields: ReadonlySet<string>): Recor
   for (const d of detail as ErrorDetail[]) {
     const loc = (d.loc ?? []).map(String);
     const msg = d.msg ?? "invalid";
-    const rest = loc[0] === "body" ? loc.slice(["config", "base", "grid"].includes(loc[1]) ? 2 : 1) : loc;
+    const rest =
+      loc[0] === "body" ? loc.slice(["config", "base", "grid"].includes(loc[1]) ? 2 : 1) : loc;
     const name = rest[0];
     if (name && fields.has(name)) add(name, msg);
     else add("", rest.length ? `${rest.join(".")}: ${msg}` : msg);
@@ -195,7 +221,12 @@ export function fieldErrors(detail: unknown, fields: ReadonlySet<string>): Recor
 
 /** "task × method × seed" with the values, for a preset's card. */
 export function gridSummary(grid: Record<string, readonly unknown[]>): string {
-  return Object.entries(grid).map(([k, v]) => `${k} ∈ {${v.map((x) => (Array.isArray(x) ? `[${x.join(", ")}]` : String(x))).join(", ")}}`).join(" × ");
+  return Object.entries(grid)
+    .map(
+      ([k, v]) =>
+        `${k} ∈ {${v.map((x) => (Array.isArray(x) ? `[${x.join(", ")}]` : String(x))).join(", ")}}`,
+    )
+    .join(" × ");
 }
 
 /** Text shown in an input for a default value. */

@@ -23,7 +23,12 @@ describe("paretoFrontier", () => {
     expect(paretoFrontier(err, true)).toEqual([0, 1]);
   });
   it("returns one vertex for duplicates and nothing for no points", () => {
-    expect(paretoFrontier([{ x: 1, y: 1 }, { x: 1, y: 1 }])).toEqual([0]);
+    expect(
+      paretoFrontier([
+        { x: 1, y: 1 },
+        { x: 1, y: 1 },
+      ]),
+    ).toEqual([0]);
     expect(paretoFrontier([])).toEqual([]);
   });
 });

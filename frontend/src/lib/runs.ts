@@ -7,7 +7,10 @@ import type { Run } from "../api/types";
 import { finiteOrUndefined } from "./values";
 
 /** Nested config flattened with "." (as the store flattens it into params). */
-export function flattenConfig(config: Record<string, unknown>, prefix = ""): Record<string, unknown> {
+export function flattenConfig(
+  config: Record<string, unknown>,
+  prefix = "",
+): Record<string, unknown> {
   const out: Record<string, unknown> = {};
   for (const [k, v] of Object.entries(config ?? {})) {
     const key = prefix ? `${prefix}.${k}` : k;
@@ -42,7 +45,10 @@ export const HEADLINE_KEYS: Record<string, readonly string[]> = {
 };
 
 /** The first of `candidates` a run has in its summary. */
-export function resolveKey(summary: Run["summary"], candidates: readonly string[]): string | undefined {
+export function resolveKey(
+  summary: Run["summary"],
+  candidates: readonly string[],
+): string | undefined {
   return candidates.find((k) => summary && k in summary);
 }
 
@@ -72,14 +78,17 @@ export function durationSeconds(run: Run, now: number = Date.now()): number | un
   if (!run.started_at) return undefined;
   const start = Date.parse(run.started_at);
   const end = run.ended_at ? Date.parse(run.ended_at) : now;
-  return Number.isFinite(start) && Number.isFinite(end) ? Math.max((end - start) / 1000, 0) : undefined;
+  return Number.isFinite(start) && Number.isFinite(end)
+    ? Math.max((end - start) / 1000, 0)
+    : undefined;
 }
 
 /** Seconds left at the rate seen so far, for a running run with known progress. */
 export function etaSeconds(run: Run, now: number = Date.now()): number | undefined {
   const p = progress(run);
   const d = durationSeconds(run, now);
-  if (run.status !== "running" || p === undefined || d === undefined || p <= 0 || p >= 1) return undefined;
+  if (run.status !== "running" || p === undefined || d === undefined || p <= 0 || p >= 1)
+    return undefined;
   return (d * (1 - p)) / p;
 }
 
@@ -99,7 +108,10 @@ export function varyingParams(runs: readonly Run[]): string[] {
       values.get(k)!.add(paramText(v));
     }
   }
-  return [...values.entries()].filter(([, s]) => s.size > 1).map(([k]) => k).sort();
+  return [...values.entries()]
+    .filter(([, s]) => s.size > 1)
+    .map(([k]) => k)
+    .sort();
 }
 
 /** A label naming the group a run falls in when grouping by `params`. */
@@ -110,12 +122,15 @@ export function groupLabel(run: Run, params: readonly string[]): string {
 
 /** Short text naming a run in legends and tooltips. */
 export function runLabel(run: Run): string {
-  return run.name || `#${run.id} ${run.method ?? ""}${run.seed != null ? ` s${run.seed}` : ""}`.trim();
+  return (
+    run.name || `#${run.id} ${run.method ?? ""}${run.seed != null ? ` s${run.seed}` : ""}`.trim()
+  );
 }
 
 /** Compare two cell values for sorting: numbers numerically, missing values last. */
 export function compareValues(a: unknown, b: unknown): number {
-  const missing = (v: unknown) => v === null || v === undefined || v === "" || (typeof v === "number" && !Number.isFinite(v));
+  const missing = (v: unknown) =>
+    v === null || v === undefined || v === "" || (typeof v === "number" && !Number.isFinite(v));
   if (missing(a) || missing(b)) return missing(a) === missing(b) ? 0 : missing(a) ? 1 : -1;
   if (typeof a === "number" && typeof b === "number") return a - b;
   const na = Number(a);

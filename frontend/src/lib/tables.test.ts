@@ -1,20 +1,48 @@
 import { describe, expect, it } from "vitest";
 import type { Run } from "../api/types";
-import { bestColumn, buildTable1, buildTable2, buildTable3, evaluatedTargets, tableCsvRows } from "./tables";
+import {
+  bestColumn,
+  buildTable1,
+  buildTable2,
+  buildTable3,
+  evaluatedTargets,
+  tableCsvRows,
+} from "./tables";
 
 let nextId = 1;
-function run(task: string, method: string, config: Record<string, unknown>, metrics: Record<string, number | string>): Run {
+function run(
+  task: string,
+  method: string,
+  config: Record<string, unknown>,
+  metrics: Record<string, number | string>,
+): Run {
   const summary: Run["summary"] = {};
-  for (const [k, v] of Object.entries(metrics)) summary[k] = { latest: v, step: 100, min: null, max: null, count: 1 };
+  for (const [k, v] of Object.entries(metrics))
+    summary[k] = { latest: v, step: 100, min: null, max: null, count: 1 };
   return {
-    id: nextId++, experiment_id: 1, name: null, status: "succeeded", config, tags: [], notes: null,
-    seed: 0, task, method, created_at: "", started_at: null, ended_at: null, updated_at: "", summary,
+    id: nextId++,
+    experiment_id: 1,
+    name: null,
+    status: "succeeded",
+    config,
+    tags: [],
+    notes: null,
+    seed: 0,
+    task,
+    method,
+    created_at: "",
+    started_at: null,
+    ended_at: null,
+    updated_at: "",
+    summary,
   };
 }
 
 const t1 = (r: number, p: number | string, rl: number, pl: number) => ({
-  "eval/sampled/reward_full": r, "eval/sampled/penalty_full": p,
-  "eval/sampled/reward_last_half": rl, "eval/sampled/penalty_last_half": pl,
+  "eval/sampled/reward_full": r,
+  "eval/sampled/penalty_full": p,
+  "eval/sampled/reward_last_half": rl,
+  "eval/sampled/penalty_last_half": pl,
 });
 
 describe("Table I", () => {
@@ -47,14 +75,23 @@ describe("Table I", () => {
   });
   it("exports mean, std and the paper's number per cell", () => {
     const csv = tableCsvRows(table);
-    expect(csv[0].slice(0, 5)).toEqual(["row", "window", "constrained reward mean", "constrained reward std", "constrained reward paper"]);
+    expect(csv[0].slice(0, 5)).toEqual([
+      "row",
+      "window",
+      "constrained reward mean",
+      "constrained reward std",
+      "constrained reward paper",
+    ]);
     expect(Number(csv[1][2])).toBeCloseTo(0.9, 12);
   });
 });
 
 describe("Tables II and III", () => {
   const vel = (method: string, cfg: Record<string, unknown>, o: number, p: number) =>
-    run("cheetah-velocity", method, cfg, { "eval/sampled/overshoot": o, "eval/sampled/penalty_full": p });
+    run("cheetah-velocity", method, cfg, {
+      "eval/sampled/overshoot": o,
+      "eval/sampled/penalty_full": p,
+    });
   it("pivots fixed-target runs by target and α, best α by smallest |overshoot|", () => {
     const t = buildTable2([
       vel("clipped-penalty", { target: 0.1, alpha: 0.001 }, -0.02, 100),
@@ -64,7 +101,13 @@ describe("Tables II and III", () => {
       vel("fixed-penalty", { target: 0.1, alpha: 0.001 }, 1.2, 700),
     ]);
     // the paper's α columns are always there, so its numbers can sit beside the user's
-    expect(t.columns.map((c) => c.id)).toEqual(["alpha=0.003", "alpha=0.001", "alpha=0.0003", "alpha=0.0001", "constrained"]);
+    expect(t.columns.map((c) => c.id)).toEqual([
+      "alpha=0.003",
+      "alpha=0.001",
+      "alpha=0.0003",
+      "alpha=0.0001",
+      "constrained",
+    ]);
     expect(t.rows.find((r) => r.label === "0.2")!.cells["alpha=0.001"].runIds).toEqual([]);
     const row = t.rows.find((r) => r.label === "0.1")!;
     expect(row.cells["alpha=0.001"].stats.delta.mean).toBeCloseTo(-0.01, 12);
@@ -75,11 +118,18 @@ describe("Tables II and III", () => {
     expect(t.rows.find((r) => r.label === "∞")!.cells["alpha=0.001"].stats.delta.mean).toBe(1.2);
   });
   it("gives conditional runs one row per evaluated target", () => {
-    const r = run("cheetah-velocity", "constrained", { target_range: [0, 0.5] }, {
-      "eval/sampled/overshoot": 0.01,
-      "eval/sampled/z=0/overshoot": 0.02, "eval/sampled/z=0/penalty_full": 80,
-      "eval/sampled/z=0.5/overshoot": 0.04, "eval/sampled/z=0.5/penalty_full": 300,
-    });
+    const r = run(
+      "cheetah-velocity",
+      "constrained",
+      { target_range: [0, 0.5] },
+      {
+        "eval/sampled/overshoot": 0.01,
+        "eval/sampled/z=0/overshoot": 0.02,
+        "eval/sampled/z=0/penalty_full": 80,
+        "eval/sampled/z=0.5/overshoot": 0.04,
+        "eval/sampled/z=0.5/penalty_full": 300,
+      },
+    );
     expect(evaluatedTargets(r).sort()).toEqual(["0", "0.5"]);
     const t = buildTable3([r]);
     expect(t.rows.map((x) => x.label)).toEqual(["0", "0.1", "0.2", "0.3", "0.4", "0.5", "0.6"]);
@@ -88,7 +138,9 @@ describe("Tables II and III", () => {
     expect(t.rows[0].cells.constrained.paper).toEqual([0.0, 84.07]);
     expect(t.rows[1].cells.constrained.runIds).toEqual([]);
     // a conditional run does not land in the fixed-target table
-    expect(buildTable2([r]).rows.every((x) => Object.values(x.cells).every((c) => !c.runIds.length))).toBe(true);
+    expect(
+      buildTable2([r]).rows.every((x) => Object.values(x.cells).every((c) => !c.runIds.length)),
+    ).toBe(true);
   });
   it("bestColumn ignores empty cells", () => {
     expect(bestColumn({ a: { stats: {}, runIds: [] } }, "delta", "min")).toBeUndefined();

@@ -53,7 +53,10 @@ export function pivotAverage(
   contributions: (run: Run) => Contribution[],
   column: (run: Run) => string | undefined,
 ): Map<string, Map<string, Cell>> {
-  const raw = new Map<string, Map<string, { values: Record<string, (number | undefined)[]>; runIds: number[] }>>();
+  const raw = new Map<
+    string,
+    Map<string, { values: Record<string, (number | undefined)[]>; runIds: number[] }>
+  >();
   for (const run of runs) {
     const col = column(run);
     if (col === undefined) continue;
@@ -127,7 +130,8 @@ export function buildTable1(runs: readonly Run[]): Table {
           penalty: latest(run, evalKey(`penalty_${w.id}`)),
         },
       })),
-    (run) => ((TABLE1_METHODS as readonly string[]).includes(run.method ?? "") ? run.method! : undefined),
+    (run) =>
+      (TABLE1_METHODS as readonly string[]).includes(run.method ?? "") ? run.method! : undefined,
   );
   const rows: TableRow[] = [];
   for (const task of TABLE1_TASKS) {
@@ -135,7 +139,10 @@ export function buildTable1(runs: readonly Run[]): Table {
       const found = pivot.get(`${task}|${w.id}`);
       const cells: Record<string, Cell> = {};
       for (const m of TABLE1_METHODS) {
-        cells[m] = { ...(found?.get(m) ?? { stats: {}, runIds: [] }), paper: PAPER_TABLE1[task]?.[w.id]?.[m] };
+        cells[m] = {
+          ...(found?.get(m) ?? { stats: {}, runIds: [] }),
+          paper: PAPER_TABLE1[task]?.[w.id]?.[m],
+        };
       }
       // The paper colours the lowest penalty of each row (green is low).
       rows.push({ label: task, sub: w.label, cells, best: bestColumn(cells, "penalty", "min") });
@@ -155,7 +162,9 @@ const CONSTRAINED_METHODS = ["constrained", "constrained-global"];
 
 /** A velocity-task run: its evaluations report a velocity overshoot. */
 export function isVelocityRun(run: Run): boolean {
-  return Object.keys(run.summary ?? {}).some((k) => k.startsWith("eval/") && k.endsWith("/overshoot"));
+  return Object.keys(run.summary ?? {}).some(
+    (k) => k.startsWith("eval/") && k.endsWith("/overshoot"),
+  );
 }
 
 function isConditional(run: Run): boolean {
@@ -178,14 +187,22 @@ function velocityColumn(run: Run): string | undefined {
   return undefined;
 }
 
-function velocityColumns(pivot: Map<string, Map<string, Cell>>, paper: Record<string, Record<string, Pair>>) {
+function velocityColumns(
+  pivot: Map<string, Map<string, Cell>>,
+  paper: Record<string, Record<string, Pair>>,
+) {
   // The paper's α columns are always shown (its numbers sit beside the user's), plus any other α.
   const cols = new Set<string>();
   for (const m of [...pivot.values()]) for (const c of m.keys()) cols.add(c);
   for (const m of Object.values(paper)) for (const c of Object.keys(m)) cols.add(c);
-  const alphas = [...cols].filter((c) => c.startsWith("alpha=")).sort((a, b) => Number(b.slice(6)) - Number(a.slice(6)));
+  const alphas = [...cols]
+    .filter((c) => c.startsWith("alpha="))
+    .sort((a, b) => Number(b.slice(6)) - Number(a.slice(6)));
   const cons = CONSTRAINED_METHODS.filter((c) => cols.has(c));
-  return [...alphas, ...cons].map((id) => ({ id, label: id.startsWith("alpha=") ? `α = ${id.slice(6)}` : id }));
+  return [...alphas, ...cons].map((id) => ({
+    id,
+    label: id.startsWith("alpha=") ? `α = ${id.slice(6)}` : id,
+  }));
 }
 
 function velocityTable(
@@ -199,7 +216,10 @@ function velocityTable(
   const rows = [...rowIds].sort(rowOrder).map((row) => {
     const cells: Record<string, Cell> = {};
     for (const c of columns) {
-      cells[c.id] = { ...(pivot.get(row)?.get(c.id) ?? { stats: {}, runIds: [] }), paper: paper[row]?.[c.id] };
+      cells[c.id] = {
+        ...(pivot.get(row)?.get(c.id) ?? { stats: {}, runIds: [] }),
+        paper: paper[row]?.[c.id],
+      };
     }
     // The paper highlights the best constant α of each row: the smallest |overshoot|.
     return { label: row, cells, best: bestColumn(cells, "delta", "minAbs", alphaCols) };
@@ -207,7 +227,8 @@ function velocityTable(
   return { columns, metrics: ["delta", "penalty"], rows };
 }
 
-const byNumber = (a: string, b: string) => (Number(a.replace("∞", "Infinity")) - Number(b.replace("∞", "Infinity")));
+const byNumber = (a: string, b: string) =>
+  Number(a.replace("∞", "Infinity")) - Number(b.replace("∞", "Infinity"));
 
 /** Table II: fixed-target velocity runs; rows are targets ("∞" for the unclipped fixed penalty). */
 export function buildTable2(runs: readonly Run[]): Table {
@@ -217,7 +238,15 @@ export function buildTable2(runs: readonly Run[]): Table {
     (run) => {
       const cfg = flattenConfig(run.config);
       const row = run.method === "fixed-penalty" ? "∞" : numText(cfg.target ?? cfg.bound);
-      return [{ row, values: { delta: latest(run, evalKey("overshoot")), penalty: latest(run, evalKey("penalty_full")) } }];
+      return [
+        {
+          row,
+          values: {
+            delta: latest(run, evalKey("overshoot")),
+            penalty: latest(run, evalKey("penalty_full")),
+          },
+        },
+      ];
     },
     velocityColumn,
   );
@@ -242,7 +271,10 @@ export function buildTable3(runs: readonly Run[]): Table {
     (run) =>
       evaluatedTargets(run).map((z) => ({
         row: numText(z),
-        values: { delta: latest(run, evalKey("overshoot", z)), penalty: latest(run, evalKey("penalty_full", z)) },
+        values: {
+          delta: latest(run, evalKey("overshoot", z)),
+          penalty: latest(run, evalKey("penalty_full", z)),
+        },
       })),
     velocityColumn,
   );
@@ -253,7 +285,8 @@ export function buildTable3(runs: readonly Run[]): Table {
 export function tableCsvRows(table: Table): string[][] {
   const head = ["row", "window"];
   for (const c of table.columns) {
-    for (const m of table.metrics) head.push(`${c.id} ${m} mean`, `${c.id} ${m} std`, `${c.id} ${m} paper`);
+    for (const m of table.metrics)
+      head.push(`${c.id} ${m} mean`, `${c.id} ${m} std`, `${c.id} ${m} paper`);
     head.push(`${c.id} n`);
   }
   const rows = table.rows.map((r) => {
@@ -262,7 +295,11 @@ export function tableCsvRows(table: Table): string[][] {
       const cell = r.cells[c.id];
       table.metrics.forEach((m, i) => {
         const s = cell?.stats[m];
-        out.push(s?.n ? String(s.mean) : "", s?.n ? String(s.std) : "", cell?.paper ? String(cell.paper[i]) : "");
+        out.push(
+          s?.n ? String(s.mean) : "",
+          s?.n ? String(s.std) : "",
+          cell?.paper ? String(cell.paper[i]) : "",
+        );
       });
       out.push(String(cell?.runIds.length ?? 0));
     }

@@ -34,31 +34,71 @@ export function writeChartState(st: ChartState): void {
  * The controls bar. `changed(what)` is called after the state changed: "smooth" only needs new
  * data for the charts, "x" and "log" need the charts rebuilt.
  */
-export function chartControls(st: ChartState, changed: (what: "x" | "smooth" | "log") => void): HTMLElement {
+export function chartControls(
+  st: ChartState,
+  changed: (what: "x" | "smooth" | "log") => void,
+): HTMLElement {
   const out = h("output", { class: "mono" }, st.smooth.toFixed(2));
-  return h("div", { class: "controls" },
-    h("label", null, "x axis ",
-      h("select", { name: "x", onchange: (e: Event) => {
-        st.x = (e.target as HTMLSelectElement).value as XAxis;
-        writeChartState(st);
-        changed("x");
-      } },
-      h("option", { value: "step", selected: st.x === "step" }, "env steps"),
-      h("option", { value: "wall_time", selected: st.x === "wall_time" }, "wall time (since start)"))),
-    h("label", { title: "exponential moving average weight; the raw curve stays faint behind" }, "smoothing ",
-      h("input", { type: "range", name: "smooth", min: "0", max: "0.99", step: "0.01", value: String(st.smooth),
+  return h(
+    "div",
+    { class: "controls" },
+    h(
+      "label",
+      null,
+      "x axis ",
+      h(
+        "select",
+        {
+          name: "x",
+          onchange: (e: Event) => {
+            st.x = (e.target as HTMLSelectElement).value as XAxis;
+            writeChartState(st);
+            changed("x");
+          },
+        },
+        h("option", { value: "step", selected: st.x === "step" }, "env steps"),
+        h(
+          "option",
+          { value: "wall_time", selected: st.x === "wall_time" },
+          "wall time (since start)",
+        ),
+      ),
+    ),
+    h(
+      "label",
+      { title: "exponential moving average weight; the raw curve stays faint behind" },
+      "smoothing ",
+      h("input", {
+        type: "range",
+        name: "smooth",
+        min: "0",
+        max: "0.99",
+        step: "0.01",
+        value: String(st.smooth),
         oninput: (e: Event) => {
           st.smooth = Number((e.target as HTMLInputElement).value);
           out.textContent = st.smooth.toFixed(2);
           writeChartState(st);
           changed("smooth");
-        } }), out),
-    h("label", { class: "check" },
-      h("input", { type: "checkbox", name: "log", checked: st.logY, onchange: (e: Event) => {
-        st.logY = (e.target as HTMLInputElement).checked;
-        writeChartState(st);
-        changed("log");
-      } }), "log y"),
+        },
+      }),
+      out,
+    ),
+    h(
+      "label",
+      { class: "check" },
+      h("input", {
+        type: "checkbox",
+        name: "log",
+        checked: st.logY,
+        onchange: (e: Event) => {
+          st.logY = (e.target as HTMLInputElement).checked;
+          writeChartState(st);
+          changed("log");
+        },
+      }),
+      "log y",
+    ),
     h("span", { class: "muted small" }, "drag to zoom · double-click to reset"),
   );
 }

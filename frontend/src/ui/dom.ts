@@ -46,7 +46,10 @@ export function mount(el: Element, ...children: Child[]): void {
 }
 
 /** Call `fn` at most once per `ms`, on the trailing edge. */
-export function debounce<A extends unknown[]>(fn: (...a: A) => void, ms: number): ((...a: A) => void) & { cancel(): void } {
+export function debounce<A extends unknown[]>(
+  fn: (...a: A) => void,
+  ms: number,
+): ((...a: A) => void) & { cancel(): void } {
   let t: ReturnType<typeof setTimeout> | undefined;
   const d = (...a: A) => {
     clearTimeout(t);

@@ -4,7 +4,9 @@ const KEY = "anycost.selection";
 
 export function getSelection(): number[] {
   try {
-    return (JSON.parse(sessionStorage.getItem(KEY) ?? "[]") as unknown[]).map(Number).filter(Number.isInteger);
+    return (JSON.parse(sessionStorage.getItem(KEY) ?? "[]") as unknown[])
+      .map(Number)
+      .filter(Number.isInteger);
   } catch {
     return [];
   }

@@ -13,7 +13,14 @@ import { aggregateSeeds, meanStd } from "../lib/aggregate";
 import { CurveSet, chartColumns } from "../lib/curves";
 import { ema } from "../lib/ema";
 import { fmtNum } from "../lib/format";
-import { HEADLINE_KEYS, groupLabel, latest, runLabel, summaryKeys, varyingParams } from "../lib/runs";
+import {
+  HEADLINE_KEYS,
+  groupLabel,
+  latest,
+  runLabel,
+  summaryKeys,
+  varyingParams,
+} from "../lib/runs";
 import { setQuery, type RouteContext } from "../router";
 import { chartControls, readChartState } from "../ui/controls";
 import { h, mount, throttle } from "../ui/dom";
@@ -37,11 +44,17 @@ export function groupRuns(runs: readonly Run[], params: readonly string[]): Grou
     if (!m.has(k)) m.set(k, []);
     m.get(k)!.push(r);
   }
-  return [...m.entries()].map(([k, rs]) => ({ label: params.length ? k : `#${rs[0].id} ${runLabel(rs[0])}`.replace(/^(#\d+) #\d+/, "$1"), runs: rs }));
+  return [...m.entries()].map(([k, rs]) => ({
+    label: params.length ? k : `#${rs[0].id} ${runLabel(rs[0])}`.replace(/^(#\d+) #\d+/, "$1"),
+    runs: rs,
+  }));
 }
 
 export function compareView(root: HTMLElement, { query }: RouteContext): () => void {
-  const ids = (query.get("ids") ?? getSelection().join(",")).split(",").map(Number).filter((n) => Number.isInteger(n) && n > 0);
+  const ids = (query.get("ids") ?? getSelection().join(","))
+    .split(",")
+    .map(Number)
+    .filter((n) => Number.isInteger(n) && n > 0);
   const st = readChartState(query);
   let groupBy = (query.get("group") ?? "").split(",").filter(Boolean);
   let keys = (query.get("keys") ?? "").split(",").filter(Boolean);
@@ -62,65 +75,190 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   const summary = h("section", { class: "card" });
   const chartsEl = h("div", { class: "chart-grid wide" });
   const error = h("div", { class: "error", hidden: true });
-  mount(root, h("h1", null, "Compare"), error, header, h("div", { class: "toolbar" }, controls), summary, chartsEl);
+  mount(
+    root,
+    h("h1", null, "Compare"),
+    error,
+    header,
+    h("div", { class: "toolbar" }, controls),
+    summary,
+    chartsEl,
+  );
 
   if (!ids.length) {
-    mount(root, h("h1", null, "Compare"), h("p", { class: "muted empty" }, "Select runs in the ", h("a", { href: "/runs" }, "Runs"), " table, then press Compare."));
+    mount(
+      root,
+      h("h1", null, "Compare"),
+      h(
+        "p",
+        { class: "muted empty" },
+        "Select runs in the ",
+        h("a", { href: "/runs" }, "Runs"),
+        " table, then press Compare.",
+      ),
+    );
     return () => undefined;
   }
 
   const renderHeader = () => {
-    const options = ["task", "method", "seed", ...varyingParams(runs).filter((p) => !["task", "method", "seed"].includes(p))];
+    const options = [
+      "task",
+      "method",
+      "seed",
+      ...varyingParams(runs).filter((p) => !["task", "method", "seed"].includes(p)),
+    ];
     const allKeys = summaryKeys(runs);
-    const keyInput = h("input", { list: "compare-keys", name: "add-key", placeholder: "add a metric chart…",
+    const keyInput = h("input", {
+      list: "compare-keys",
+      name: "add-key",
+      placeholder: "add a metric chart…",
       onchange: (e: Event) => {
         const v = (e.target as HTMLInputElement).value.trim();
         if (v && !keys.includes(v)) keys = [...keys, v];
         (e.target as HTMLInputElement).value = "";
         syncUrl();
         void loadSeries();
-      } });
-    mount(header,
-      h("label", null, "group by ",
-        h("select", { name: "group", multiple: false, onchange: (e: Event) => {
-          const v = (e.target as HTMLSelectElement).value;
-          groupBy = v ? v.split("+") : [];
-          syncUrl();
-          renderAll();
-        } },
-        h("option", { value: "" }, "none (each run)"),
-        options.map((o) => h("option", { value: o, selected: groupBy.join("+") === o }, o)),
-        // The usual seed-band grouping: everything that is not the seed.
-        options.includes("method") && varyingParams(runs).length
-          ? h("option", { value: ["method", ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method")].join("+"), selected: groupBy.length > 1 }, "all but seed")
-          : null)),
-      h("span", { class: "chips" }, keys.map((k) => h("span", { class: "chip" }, k,
-        h("button", { class: "chip-x", title: `remove ${k}`, onclick: () => {
-          keys = keys.filter((x) => x !== k);
-          syncUrl();
-          renderAll();
-        } }, "×")))),
+      },
+    });
+    mount(
+      header,
+      h(
+        "label",
+        null,
+        "group by ",
+        h(
+          "select",
+          {
+            name: "group",
+            multiple: false,
+            onchange: (e: Event) => {
+              const v = (e.target as HTMLSelectElement).value;
+              groupBy = v ? v.split("+") : [];
+              syncUrl();
+              renderAll();
+            },
+          },
+          h("option", { value: "" }, "none (each run)"),
+          options.map((o) => h("option", { value: o, selected: groupBy.join("+") === o }, o)),
+          // The usual seed-band grouping: everything that is not the seed.
+          options.includes("method") && varyingParams(runs).length
+            ? h(
+                "option",
+                {
+                  value: [
+                    "method",
+                    ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method"),
+                  ].join("+"),
+                  selected: groupBy.length > 1,
+                },
+                "all but seed",
+              )
+            : null,
+        ),
+      ),
+      h(
+        "span",
+        { class: "chips" },
+        keys.map((k) =>
+          h(
+            "span",
+            { class: "chip" },
+            k,
+            h(
+              "button",
+              {
+                class: "chip-x",
+                title: `remove ${k}`,
+                onclick: () => {
+                  keys = keys.filter((x) => x !== k);
+                  syncUrl();
+                  renderAll();
+                },
+              },
+              "×",
+            ),
+          ),
+        ),
+      ),
       keyInput,
-      h("datalist", { id: "compare-keys" }, allKeys.map((k) => h("option", { value: k }))),
-      h("span", { class: "muted small" }, `${runs.length} runs: `, runs.map((r, i) => [i ? ", " : "", h("a", { href: `/runs/${r.id}` }, `#${r.id}`)])));
+      h(
+        "datalist",
+        { id: "compare-keys" },
+        allKeys.map((k) => h("option", { value: k })),
+      ),
+      h(
+        "span",
+        { class: "muted small" },
+        `${runs.length} runs: `,
+        runs.map((r, i) => [i ? ", " : "", h("a", { href: `/runs/${r.id}` }, `#${r.id}`)]),
+      ),
+    );
   };
 
   const renderSummary = () => {
     const groups = groupRuns(runs, groupBy);
-    mount(summary, h("h2", null, groupBy.length ? `Groups by ${groupBy.join(", ")}` : "Runs"),
-      h("table", { class: "data compare-table" },
-        h("thead", null, h("tr", null, h("th", null, "group"), h("th", { class: "num" }, "runs"), keys.map((k) => h("th", { class: "num", title: "latest value: mean ± std across the group" }, k)))),
-        h("tbody", null, groups.map((g, gi) => h("tr", { dataset: { group: g.label } },
-          h("td", null, h("span", { class: "swatch", style: { background: color(gi) } }), g.label),
-          h("td", { class: "num" }, String(g.runs.length)),
-          keys.map((k) => {
-            const s = meanStd(g.runs.map((r) => latest(r, k)));
-            return h("td", { class: "num mono", dataset: { key: k, mean: String(s.mean), std: String(s.std), n: String(s.n) } },
-              s.n ? (g.runs.length > 1 ? `${fmtNum(s.mean)} ± ${fmtNum(s.std)}` : fmtNum(s.mean)) : "–");
-          }))))));
+    mount(
+      summary,
+      h("h2", null, groupBy.length ? `Groups by ${groupBy.join(", ")}` : "Runs"),
+      h(
+        "table",
+        { class: "data compare-table" },
+        h(
+          "thead",
+          null,
+          h(
+            "tr",
+            null,
+            h("th", null, "group"),
+            h("th", { class: "num" }, "runs"),
+            keys.map((k) =>
+              h("th", { class: "num", title: "latest value: mean ± std across the group" }, k),
+            ),
+          ),
+        ),
+        h(
+          "tbody",
+          null,
+          groups.map((g, gi) =>
+            h(
+              "tr",
+              { dataset: { group: g.label } },
+              h(
+                "td",
+                null,
+                h("span", { class: "swatch", style: { background: color(gi) } }),
+                g.label,
+              ),
+              h("td", { class: "num" }, String(g.runs.length)),
+              keys.map((k) => {
+                const s = meanStd(g.runs.map((r) => latest(r, k)));
+                return h(
+                  "td",
+                  {
+                    class: "num mono",
+                    dataset: { key: k, mean: String(s.mean), std: String(s.std), n: String(s.n) },
+                  },
+                  s.n
+                    ? g.runs.length > 1
+                      ? `${fmtNum(s.mean)} ± ${fmtNum(s.std)}`
+                      : fmtNum(s.mean)
+                    : "–",
+                );
+              }),
+            ),
+          ),
+        ),
+      ),
+    );
   };
 
-  const chartData = (key: string): { lines: LineSpec[]; data: Columns; bands: { upper: number; lower: number; color: string }[] } => {
+  const chartData = (
+    key: string,
+  ): {
+    lines: LineSpec[];
+    data: Columns;
+    bands: { upper: number; lower: number; color: string }[];
+  } => {
     const groups = groupRuns(runs, groupBy);
     const tables: uPlot.AlignedData[] = [];
     const lines: LineSpec[] = [];
@@ -130,7 +268,9 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     const withRaw = st.smooth > 0 && groups.length <= RAW_CURVES_MAX_GROUPS;
     groups.forEach((g, gi) => {
       const c = color(gi);
-      const cs = g.runs.map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] }).filter((cv) => cv.x.length);
+      const cs = g.runs
+        .map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] })
+        .filter((cv) => cv.x.length);
       if (!cs.length) return;
       if (!groupBy.length || cs.length === 1) {
         const [x, raw, smoothed] = chartColumns(cs[0], st.smooth, st.logY);
@@ -150,7 +290,11 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       const hi = mean.map((m, i) => (m === null || sd[i] === null ? null : m + (sd[i] as number)));
       const base = lines.length + 1;
       tables.push([band.x, mean, hi, lo]);
-      lines.push({ label: `${g.label} (n=${cs.length})`, color: c }, { label: "+std", color: c, width: 0, legend: false }, { label: "−std", color: c, width: 0, legend: false });
+      lines.push(
+        { label: `${g.label} (n=${cs.length})`, color: c },
+        { label: "+std", color: c, width: 0, legend: false },
+        { label: "−std", color: c, width: 0, legend: false },
+      );
       bands.push({ upper: base + 1, lower: base + 2, color: c });
     });
     const data = (tables.length ? uPlot.join(tables) : [[]]) as unknown as Columns;
@@ -165,12 +309,25 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       const { lines, data, bands } = chartData(key);
       const el = h("div", { class: "chart-el" });
       const points = runs.reduce((n, r) => n + (curves.get(r.id)?.count(key) ?? 0), 0);
-      chartsEl.append(h("div", { class: "chart-card", dataset: { key, points: String(points), bands: String(bands.length) } }, el));
+      chartsEl.append(
+        h(
+          "div",
+          {
+            class: "chart-card",
+            dataset: { key, points: String(points), bands: String(bands.length) },
+          },
+          el,
+        ),
+      );
       if (!lines.length) {
         el.append(h("p", { class: "muted" }, `${key}: no points yet`));
         continue;
       }
-      charts.add(el, { title: key, xTime: st.x === "wall_time", logY: st.logY, height: 260, lines, bands }, data);
+      charts.add(
+        el,
+        { title: key, xTime: st.x === "wall_time", logY: st.logY, height: 260, lines, bands },
+        data,
+      );
     }
   };
 
@@ -230,10 +387,16 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     error.textContent = missing.length ? `Runs not found: ${missing.join(", ")}` : "";
     if (!keys.length) {
       const present = summaryKeys(runs);
-      keys = [HEADLINE_KEYS.reward, HEADLINE_KEYS.penalty].map((c) => c.find((k) => present.includes(k))).filter((k): k is string => !!k);
+      keys = [HEADLINE_KEYS.reward, HEADLINE_KEYS.penalty]
+        .map((c) => c.find((k) => present.includes(k)))
+        .filter((k): k is string => !!k);
       if (!keys.length) keys = present.slice(0, 2);
     }
-    if (!groupBy.length && query.get("group") === null && new Set(runs.map((r) => groupLabel(r, ["method"]))).size < runs.length) {
+    if (
+      !groupBy.length &&
+      query.get("group") === null &&
+      new Set(runs.map((r) => groupLabel(r, ["method"]))).size < runs.length
+    ) {
       // Several seeds of one setting selected: show the seed band by default.
       groupBy = ["method", ...varyingParams(runs).filter((p) => p !== "seed" && p !== "method")];
     }

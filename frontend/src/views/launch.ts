@@ -9,17 +9,34 @@
 import { ApiError, api, type SweepRequest } from "../api/client";
 import type { ConfigSchema, Preset, TaskSpec } from "../api/types";
 import {
-  PREFILLED, buildLaunch, defaultText, fieldErrors, formFields, gridSummary, jobCount, usedFields,
-  type FieldGroup, type FieldSpec, type LaunchRequest,
+  PREFILLED,
+  buildLaunch,
+  defaultText,
+  fieldErrors,
+  formFields,
+  gridSummary,
+  jobCount,
+  usedFields,
+  type FieldGroup,
+  type FieldSpec,
+  type LaunchRequest,
 } from "../lib/launch";
 import { navigate, setQuery, type RouteContext } from "../router";
 import { h, mount } from "../ui/dom";
 
 const GROUPS: { id: FieldGroup; title: string; note?: string }[] = [
   { id: "what", title: "What to train" },
-  { id: "run", title: "Run", note: "several seeds (0-3 or 0, 1, 2) or comma-separated values of any number field launch a sweep over every combination" },
+  {
+    id: "run",
+    title: "Run",
+    note: "several seeds (0-3 or 0, 1, 2) or comma-separated values of any number field launch a sweep over every combination",
+  },
   { id: "eval", title: "Evaluation" },
-  { id: "advanced", title: "Advanced hyperparameters", note: "empty fields take the task's preset (the paper's Table IV, with the CPU departures in trainer/config.py)" },
+  {
+    id: "advanced",
+    title: "Advanced hyperparameters",
+    note: "empty fields take the task's preset (the paper's Table IV, with the CPU departures in trainer/config.py)",
+  },
 ];
 const OBJECTIVE = new Set(["bound", "alpha", "target", "target_range"]);
 
@@ -34,8 +51,14 @@ export function launchView(root: HTMLElement, { query }: RouteContext): () => vo
   const status = h("p", { class: "muted" }, "Loading the config schema…");
   mount(root, h("h1", null, "Launch"), status);
   let alive = true;
-  Promise.all([api.jobSchema(), api.presets(), api.tasks().catch(() => ({ data: [] as TaskSpec[] }))])
-    .then(([schema, presets, tasks]) => alive && buildForm(root, schema, presets, tasks.data, query))
+  Promise.all([
+    api.jobSchema(),
+    api.presets(),
+    api.tasks().catch(() => ({ data: [] as TaskSpec[] })),
+  ])
+    .then(
+      ([schema, presets, tasks]) => alive && buildForm(root, schema, presets, tasks.data, query),
+    )
     .catch((e: Error) => {
       status.className = "error";
       status.textContent = `Could not load the launch form: ${e.message}`;
@@ -45,7 +68,13 @@ export function launchView(root: HTMLElement, { query }: RouteContext): () => vo
   };
 }
 
-function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], tasks: TaskSpec[], query: URLSearchParams): void {
+function buildForm(
+  root: HTMLElement,
+  schema: ConfigSchema,
+  presets: Preset[],
+  tasks: TaskSpec[],
+  query: URLSearchParams,
+): void {
   const specs = formFields(schema);
   const fields = new Map<string, FieldUi>();
   const taskByName = new Map(tasks.map((t) => [t.name, t]));
@@ -54,16 +83,41 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
   const formError = h("div", { class: "error", hidden: true, role: "alert" });
   const summary = h("span", { class: "muted" });
   const submit = h("button", { type: "submit", class: "button primary", name: "launch" }, "Launch");
-  const conditional = h("input", { type: "checkbox", name: "conditional", onchange: () => refresh() });
-  const conditionalRow = h("label", { class: "check field-wide", title: "train one policy conditioned on the target z ~ U[lo, hi] (Sec. III-D)" },
-    conditional, "conditional policy over a target range");
+  const conditional = h("input", {
+    type: "checkbox",
+    name: "conditional",
+    onchange: () => refresh(),
+  });
+  const conditionalRow = h(
+    "label",
+    {
+      class: "check field-wide",
+      title: "train one policy conditioned on the target z ~ U[lo, hi] (Sec. III-D)",
+    },
+    conditional,
+    "conditional policy over a target range",
+  );
   const gridLine = h("p", { class: "mono small" });
-  const seedsInput = h("input", { type: "number", name: "seeds", min: "1", value: "4", oninput: () => showGrid() });
+  const seedsInput = h("input", {
+    type: "number",
+    name: "seeds",
+    min: "1",
+    value: "4",
+    oninput: () => showGrid(),
+  });
   const showGrid = () => {
     seedsError.hidden = true;
-    if (preset) gridLine.textContent = gridSummary({ ...preset.grid, seed: [`0…${Math.max(Number(seedsInput.value) - 1, 0)}`] });
+    if (preset)
+      gridLine.textContent = gridSummary({
+        ...preset.grid,
+        seed: [`0…${Math.max(Number(seedsInput.value) - 1, 0)}`],
+      });
   };
-  const seedsError = h("div", { class: "field-error", hidden: true, dataset: { errorFor: "seeds" } });
+  const seedsError = h("div", {
+    class: "field-error",
+    hidden: true,
+    dataset: { errorFor: "seeds" },
+  });
   const presetCard = h("section", { class: "card preset-card", hidden: true });
 
   const fieldUi = (spec: FieldSpec): FieldUi => {
@@ -72,27 +126,62 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
     const initial = PREFILLED.includes(spec.name) || choices ? defaultText(spec.default) : "";
     let input: HTMLInputElement | HTMLSelectElement;
     if (choices) {
-      input = h("select", { id, name: spec.name }, choices.map((c) => h("option", { value: c, selected: c === initial }, c)));
+      input = h(
+        "select",
+        { id, name: spec.name },
+        choices.map((c) => h("option", { value: c, selected: c === initial }, c)),
+      );
     } else if (spec.kind === "bool") {
       // Unset by default, like an empty text field: the task's preset decides (a checkbox
       // always sent its schema default, so a cartpole job from here ran with Retrace on).
-      const options: [string, string][] = [["", "task preset"], ["true", "on"], ["false", "off"]];
-      input = h("select", { id, name: spec.name }, options.map(([v, label]) => h("option", { value: v }, label)));
+      const options: [string, string][] = [
+        ["", "task preset"],
+        ["true", "on"],
+        ["false", "off"],
+      ];
+      input = h(
+        "select",
+        { id, name: spec.name },
+        options.map(([v, label]) => h("option", { value: v }, label)),
+      );
     } else {
-      input = h("input", { id, name: spec.name, type: "text", value: initial, autocomplete: "off", spellcheck: false,
-        placeholder: spec.kind === "pair" ? "lo, hi" : spec.default === null ? "" : `default ${defaultText(spec.default)}` });
+      input = h("input", {
+        id,
+        name: spec.name,
+        type: "text",
+        value: initial,
+        autocomplete: "off",
+        spellcheck: false,
+        placeholder:
+          spec.kind === "pair"
+            ? "lo, hi"
+            : spec.default === null
+              ? ""
+              : `default ${defaultText(spec.default)}`,
+      });
     }
     input.addEventListener("input", () => {
       clearError(spec.name);
       refresh();
     });
-    const error = h("div", { class: "field-error", hidden: true, dataset: { errorFor: spec.name } });
-    const wrap = h("div", { class: "field", dataset: { field: spec.name } },
-      h("label", { for: id, title: spec.name }, spec.label), input,
+    const error = h("div", {
+      class: "field-error",
+      hidden: true,
+      dataset: { errorFor: spec.name },
+    });
+    const wrap = h(
+      "div",
+      { class: "field", dataset: { field: spec.name } },
+      h("label", { for: id, title: spec.name }, spec.label),
+      input,
       // A select's description (the list of choices, the registry it comes from) says nothing
       // the select does not.
-      spec.description && !choices ? h("div", { class: "muted small field-help" }, spec.description) : null,
-      spec.range ? h("div", { class: "muted small field-range" }, `range ${spec.range}`) : null, error);
+      spec.description && !choices
+        ? h("div", { class: "muted small field-help" }, spec.description)
+        : null,
+      spec.range ? h("div", { class: "muted small field-range" }, `range ${spec.range}`) : null,
+      error,
+    );
     const ui = { spec, wrap, input, error };
     fields.set(spec.name, ui);
     return ui;
@@ -102,25 +191,53 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
   const value = (name: string) => (fields.get(name) ? textOf(fields.get(name)!) : "");
 
   const groupEls = GROUPS.map((g) => {
-    const grid = h("div", { class: "field-grid" }, specs.filter((s) => s.group === g.id).map((s) => fieldUi(s).wrap));
+    const grid = h(
+      "div",
+      { class: "field-grid" },
+      specs.filter((s) => s.group === g.id).map((s) => fieldUi(s).wrap),
+    );
     if (g.id === "what") grid.append(conditionalRow);
     const body = [g.note ? h("p", { class: "muted small" }, g.note) : null, grid];
     return g.id === "advanced"
-      ? h("details", { class: "card form-section", dataset: { group: g.id } }, h("summary", null, h("h2", null, g.title)), body)
-      : h("section", { class: "card form-section", dataset: { group: g.id } }, h("h2", null, g.title), body);
+      ? h(
+          "details",
+          { class: "card form-section", dataset: { group: g.id } },
+          h("summary", null, h("h2", null, g.title)),
+          body,
+        )
+      : h(
+          "section",
+          { class: "card form-section", dataset: { group: g.id } },
+          h("h2", null, g.title),
+          body,
+        );
   });
   const whatSection = groupEls[0];
 
-  const presetSelect = h("select", { name: "preset", "aria-label": "preset", onchange: (e: Event) => {
-    const name = (e.target as HTMLSelectElement).value;
-    preset = presets.find((p) => p.name === name);
-    const q = new URLSearchParams(location.search);
-    preset ? q.set("preset", preset.name) : q.delete("preset");
-    setQuery(q);
-    clearErrors();
-    refresh();
-  } }, h("option", { value: "" }, "custom run or sweep"),
-  presets.map((p) => h("option", { value: p.name, selected: preset?.name === p.name }, `${p.name}: ${p.description.split(":")[0]}`)));
+  const presetSelect = h(
+    "select",
+    {
+      name: "preset",
+      "aria-label": "preset",
+      onchange: (e: Event) => {
+        const name = (e.target as HTMLSelectElement).value;
+        preset = presets.find((p) => p.name === name);
+        const q = new URLSearchParams(location.search);
+        preset ? q.set("preset", preset.name) : q.delete("preset");
+        setQuery(q);
+        clearErrors();
+        refresh();
+      },
+    },
+    h("option", { value: "" }, "custom run or sweep"),
+    presets.map((p) =>
+      h(
+        "option",
+        { value: p.name, selected: preset?.name === p.name },
+        `${p.name}: ${p.description.split(":")[0]}`,
+      ),
+    ),
+  );
 
   /** Fields the request carries: shown, used by the task and method, not set by a preset. */
   const sent = (name: string): boolean => {
@@ -130,12 +247,15 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
     return !ui.wrap.hidden;
   };
 
-  const request = (): LaunchRequest => buildLaunch(specs, Object.fromEntries([...fields].map(([n, ui]) => [n, textOf(ui)])), sent);
+  const request = (): LaunchRequest =>
+    buildLaunch(specs, Object.fromEntries([...fields].map(([n, ui]) => [n, textOf(ui)])), sent);
 
   const refresh = () => {
     const task = taskByName.get(value("task"));
     const method = value("method");
-    conditionalRow.hidden = !task?.velocity_task || !["constrained", "constrained-global", "clipped-penalty"].includes(method);
+    conditionalRow.hidden =
+      !task?.velocity_task ||
+      !["constrained", "constrained-global", "clipped-penalty"].includes(method);
     const used = usedFields(task, method, conditional.checked && !conditionalRow.hidden);
     for (const name of OBJECTIVE) {
       const ui = fields.get(name);
@@ -151,15 +271,32 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
       return;
     }
     const n = jobCount(request());
-    summary.textContent = n > 1 ? `${n} jobs (a sweep over ${Object.keys(request().grid ?? {}).join(" × ")})` : "1 job";
+    summary.textContent =
+      n > 1 ? `${n} jobs (a sweep over ${Object.keys(request().grid ?? {}).join(" × ")})` : "1 job";
   };
 
   const renderPreset = (p: Preset) => {
     presetCard.dataset.preset = p.name;
-    mount(presetCard, h("h2", null, `Preset ${p.name}`), h("p", null, p.description), gridLine,
-      Object.keys(p.base).length ? h("p", { class: "muted small" }, "base: ", JSON.stringify(p.base)) : null,
-      h("div", { class: "field", dataset: { field: "seeds" } }, h("label", null, "seeds per setting ", seedsInput), seedsError),
-      h("p", { class: "muted small" }, "Settings a method does not use (α for constrained, a target on cartpole) are dropped, so each distinct job runs once. The fields below apply to every job."));
+    mount(
+      presetCard,
+      h("h2", null, `Preset ${p.name}`),
+      h("p", null, p.description),
+      gridLine,
+      Object.keys(p.base).length
+        ? h("p", { class: "muted small" }, "base: ", JSON.stringify(p.base))
+        : null,
+      h(
+        "div",
+        { class: "field", dataset: { field: "seeds" } },
+        h("label", null, "seeds per setting ", seedsInput),
+        seedsError,
+      ),
+      h(
+        "p",
+        { class: "muted small" },
+        "Settings a method does not use (α for constrained, a target on cartpole) are dropped, so each distinct job runs once. The fields below apply to every job.",
+      ),
+    );
     showGrid();
   };
 
@@ -169,7 +306,10 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
       const el = fields.get(name)?.input;
       if (el instanceof HTMLInputElement) el.placeholder = text;
     };
-    set("bound", `task default ${task.default_bound} (reward range [${task.reward_range.join(", ")}])`);
+    set(
+      "bound",
+      `task default ${task.default_bound} (reward range [${task.reward_range.join(", ")}])`,
+    );
     set("target", `task default ${task.default_bound} m/s`);
     if (task.target_range) set("target_range", `${task.target_range.join(", ")}`);
   };
@@ -218,8 +358,15 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
         const req = request();
         const seeds = Number(seedsInput.value);
         // A seed count that is not a whole number goes as typed: the API's 422 names `seeds`.
-        const body: SweepRequest = { preset: preset.name, base: req.config ?? req.base, grid: req.grid,
-          seeds: Number.isInteger(seeds) && seedsInput.value !== "" ? seeds : (seedsInput.value as unknown as number) };
+        const body: SweepRequest = {
+          preset: preset.name,
+          base: req.config ?? req.base,
+          grid: req.grid,
+          seeds:
+            Number.isInteger(seeds) && seedsInput.value !== ""
+              ? seeds
+              : (seedsInput.value as unknown as number),
+        };
         runIds = (await api.createSweep(body)).jobs.map((j) => j.run_id);
       } else {
         const req = request();
@@ -239,12 +386,18 @@ function buildForm(root: HTMLElement, schema: ConfigSchema, presets: Preset[], t
     }
   };
 
-  mount(root,
+  mount(
+    root,
     h("h1", null, "Launch"),
     h("div", { class: "toolbar" }, h("label", null, "preset ", presetSelect)),
-    h("form", { class: "launch-form", novalidate: true, onsubmit: launch },
-      presetCard, groupEls,
+    h(
+      "form",
+      { class: "launch-form", novalidate: true, onsubmit: launch },
+      presetCard,
+      groupEls,
       formError,
-      h("div", { class: "toolbar launch-bar" }, submit, summary)));
+      h("div", { class: "toolbar launch-bar" }, submit, summary),
+    ),
+  );
   refresh();
 }

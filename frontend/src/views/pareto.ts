@@ -36,7 +36,13 @@ export function paretoView(root: HTMLElement, { query }: RouteContext): () => vo
   const tip = h("div", { class: "tooltip", hidden: true });
   const tableEl = h("section", { class: "card" });
   const wrap = h("div", { class: "pareto-wrap" }, plotEl, tip);
-  mount(root, h("h1", null, "Pareto: penalty vs ", yAxis === "reward" ? "reward" : "|overshoot|"), toolbar, wrap, tableEl);
+  mount(
+    root,
+    h("h1", null, "Pareto: penalty vs ", yAxis === "reward" ? "reward" : "|overshoot|"),
+    toolbar,
+    wrap,
+    tableEl,
+  );
 
   const syncUrl = () => {
     const q = new URLSearchParams();
@@ -53,18 +59,78 @@ export function paretoView(root: HTMLElement, { query }: RouteContext): () => vo
   };
 
   const render = () => {
-    const tasks = [...new Set(runs.filter((r) => latest(r, HEADLINE_KEYS.penalty) !== undefined).map((r) => r.task ?? ""))].sort();
+    const tasks = [
+      ...new Set(
+        runs.filter((r) => latest(r, HEADLINE_KEYS.penalty) !== undefined).map((r) => r.task ?? ""),
+      ),
+    ].sort();
     if (!task || !tasks.includes(task)) task = tasks[0] ?? "";
     syncUrl();
-    mount(toolbar,
-      h("label", null, "task ", h("select", { name: "task", onchange: (e: Event) => { task = (e.target as HTMLSelectElement).value; render(); } },
-        tasks.map((t) => h("option", { value: t, selected: t === task }, t || "(no task)")))),
-      h("label", null, "y ", h("select", { name: "y", onchange: (e: Event) => { yAxis = (e.target as HTMLSelectElement).value as YAxis; render(); } },
-        h("option", { value: "reward", selected: yAxis === "reward" }, "eval reward (higher is better)"),
-        h("option", { value: "overshoot", selected: yAxis === "overshoot" }, "|velocity overshoot| (lower is better)"))),
-      h("label", { class: "check" }, h("input", { type: "checkbox", name: "logx", checked: logX, onchange: (e: Event) => { logX = (e.target as HTMLInputElement).checked; render(); } }), "log x"),
-      h("span", { class: "muted small" }, "latest evaluation of each run · hover for details · click to open"));
-    root.querySelector("h1")!.textContent = `Pareto: penalty vs ${yAxis === "reward" ? "reward" : "|overshoot|"}`;
+    mount(
+      toolbar,
+      h(
+        "label",
+        null,
+        "task ",
+        h(
+          "select",
+          {
+            name: "task",
+            onchange: (e: Event) => {
+              task = (e.target as HTMLSelectElement).value;
+              render();
+            },
+          },
+          tasks.map((t) => h("option", { value: t, selected: t === task }, t || "(no task)")),
+        ),
+      ),
+      h(
+        "label",
+        null,
+        "y ",
+        h(
+          "select",
+          {
+            name: "y",
+            onchange: (e: Event) => {
+              yAxis = (e.target as HTMLSelectElement).value as YAxis;
+              render();
+            },
+          },
+          h(
+            "option",
+            { value: "reward", selected: yAxis === "reward" },
+            "eval reward (higher is better)",
+          ),
+          h(
+            "option",
+            { value: "overshoot", selected: yAxis === "overshoot" },
+            "|velocity overshoot| (lower is better)",
+          ),
+        ),
+      ),
+      h(
+        "label",
+        { class: "check" },
+        h("input", {
+          type: "checkbox",
+          name: "logx",
+          checked: logX,
+          onchange: (e: Event) => {
+            logX = (e.target as HTMLInputElement).checked;
+            render();
+          },
+        }),
+        "log x",
+      ),
+      h(
+        "span",
+        { class: "muted small" },
+        "latest evaluation of each run · hover for details · click to open",
+      ),
+    );
+    root.querySelector("h1")!.textContent =
+      `Pareto: penalty vs ${yAxis === "reward" ? "reward" : "|overshoot|"}`;
 
     const shown = runs.filter((r) => (r.task ?? "") === task);
     const groups = [...new Set(shown.map(paretoGroup))].sort();
@@ -82,7 +148,13 @@ export function paretoView(root: HTMLElement, { query }: RouteContext): () => vo
     chart = undefined;
     plotEl.replaceChildren();
     if (!points.length) {
-      plotEl.append(h("p", { class: "muted empty" }, "No evaluated runs yet: points appear as evaluations (eval/reward, eval/penalty) land."));
+      plotEl.append(
+        h(
+          "p",
+          { class: "muted empty" },
+          "No evaluated runs yet: points appear as evaluations (eval/reward, eval/penalty) land.",
+        ),
+      );
     } else {
       chart = scatterChart(plotEl, {
         points,
@@ -95,8 +167,17 @@ export function paretoView(root: HTMLElement, { query }: RouteContext): () => vo
           if (!p) return void (tip.hidden = true);
           const r = byId.get(p.id)!;
           tip.hidden = false;
-          mount(tip, h("strong", null, `#${r.id} ${runLabel(r)}`), h("br"), paretoGroup(r), r.seed !== null ? ` · seed ${r.seed}` : "", ` · ${r.status}`,
-            h("br"), `penalty ${fmtNum(p.x)} · ${yAxis} ${fmtNum(p.y)}`, onFront.has(r.id) ? h("div", { class: "muted small" }, "on the frontier") : null);
+          mount(
+            tip,
+            h("strong", null, `#${r.id} ${runLabel(r)}`),
+            h("br"),
+            paretoGroup(r),
+            r.seed !== null ? ` · seed ${r.seed}` : "",
+            ` · ${r.status}`,
+            h("br"),
+            `penalty ${fmtNum(p.x)} · ${yAxis} ${fmtNum(p.y)}`,
+            onFront.has(r.id) ? h("div", { class: "muted small" }, "on the frontier") : null,
+          );
           tip.style.left = `${left + 12}px`;
           tip.style.top = `${top + 12}px`;
         },
@@ -106,20 +187,48 @@ export function paretoView(root: HTMLElement, { query }: RouteContext): () => vo
       (plotEl as HTMLElement & { uplot?: uPlot }).uplot = chart;
     }
     const rows = points.slice().sort((a, b) => a.x - b.x);
-    mount(tableEl, h("h2", null, `${points.length} runs, ${frontier.length} on the frontier`),
-      h("table", { class: "data pareto-table" },
-        h("thead", null, h("tr", null, ["run", "method / α", "seed", "status", "penalty", yAxis, "frontier"].map((c, i) => h("th", { class: i >= 4 && i < 6 ? "num" : "" }, c)))),
-        h("tbody", null, rows.map((p) => {
-          const r = byId.get(p.id)!;
-          return h("tr", { dataset: { runId: String(r.id) }, class: onFront.has(r.id) ? "frontier" : "" },
-            h("td", null, h("a", { href: `/runs/${r.id}` }, `#${r.id} ${runLabel(r)}`)),
-            h("td", null, h("span", { class: "swatch", style: { background: color(p.group) } }), paretoGroup(r)),
-            h("td", null, paramText(r.seed)),
-            h("td", null, r.status),
-            h("td", { class: "num mono", dataset: { value: String(p.x) } }, fmtNum(p.x)),
-            h("td", { class: "num mono", dataset: { value: String(p.y) } }, fmtNum(p.y)),
-            h("td", null, onFront.has(r.id) ? "✓" : ""));
-        }))));
+    mount(
+      tableEl,
+      h("h2", null, `${points.length} runs, ${frontier.length} on the frontier`),
+      h(
+        "table",
+        { class: "data pareto-table" },
+        h(
+          "thead",
+          null,
+          h(
+            "tr",
+            null,
+            ["run", "method / α", "seed", "status", "penalty", yAxis, "frontier"].map((c, i) =>
+              h("th", { class: i >= 4 && i < 6 ? "num" : "" }, c),
+            ),
+          ),
+        ),
+        h(
+          "tbody",
+          null,
+          rows.map((p) => {
+            const r = byId.get(p.id)!;
+            return h(
+              "tr",
+              { dataset: { runId: String(r.id) }, class: onFront.has(r.id) ? "frontier" : "" },
+              h("td", null, h("a", { href: `/runs/${r.id}` }, `#${r.id} ${runLabel(r)}`)),
+              h(
+                "td",
+                null,
+                h("span", { class: "swatch", style: { background: color(p.group) } }),
+                paretoGroup(r),
+              ),
+              h("td", null, paramText(r.seed)),
+              h("td", null, r.status),
+              h("td", { class: "num mono", dataset: { value: String(p.x) } }, fmtNum(p.x)),
+              h("td", { class: "num mono", dataset: { value: String(p.y) } }, fmtNum(p.y)),
+              h("td", null, onFront.has(r.id) ? "✓" : ""),
+            );
+          }),
+        ),
+      ),
+    );
   };
 
   const load = async () => {

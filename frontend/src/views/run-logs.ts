@@ -19,8 +19,12 @@ const RECHECK_MS = 5000;
 export function mountLogTail(root: HTMLElement, runId: number): () => void {
   const info = h("span", { class: "muted small" });
   const pre = h("pre", { class: "log-tail", dataset: { lines: "0" } });
-  const card = h("section", { class: "card log-card", hidden: true },
-    h("div", { class: "card-head" }, h("h2", null, "Log"), info), pre);
+  const card = h(
+    "section",
+    { class: "card log-card", hidden: true },
+    h("div", { class: "card-head" }, h("h2", null, "Log"), info),
+    pre,
+  );
   // Right under the run's cards (config, latest evaluation, artifacts), above the charts.
   const cards = root.querySelector(":scope > .cards");
   if (cards) cards.after(card);
@@ -87,7 +91,15 @@ export function mountLogTail(root: HTMLElement, runId: number): () => void {
       if (stopped) return;
       attempt = logs.attempt;
       setLines(logs.lines, true);
-      if (!logs.lines.length) mount(pre, h("span", { class: "muted" }, found.state === "queued" ? "queued: no output yet" : "no output"));
+      if (!logs.lines.length)
+        mount(
+          pre,
+          h(
+            "span",
+            { class: "muted" },
+            found.state === "queued" ? "queued: no output yet" : "no output",
+          ),
+        );
     }
     describe(found.state);
     if (isActive(found.state) && !es) follow(found);
@@ -99,12 +111,14 @@ export function mountLogTail(root: HTMLElement, runId: number): () => void {
     if (stopped || es) return;
     void start().catch(() => undefined);
   };
-  start().catch((e: Error) => {
-    card.hidden = false;
-    info.textContent = `could not read the log: ${e.message}`;
-  }).finally(() => {
-    if (!stopped) recheck = setInterval(check, RECHECK_MS);
-  });
+  start()
+    .catch((e: Error) => {
+      card.hidden = false;
+      info.textContent = `could not read the log: ${e.message}`;
+    })
+    .finally(() => {
+      if (!stopped) recheck = setInterval(check, RECHECK_MS);
+    });
 
   return () => {
     stopped = true;

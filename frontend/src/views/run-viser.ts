@@ -24,7 +24,11 @@ export interface ViserCard {
 async function errorText(res: Response): Promise<string> {
   try {
     const d = (await res.json()).detail;
-    return typeof d === "string" ? d : Array.isArray(d) ? d.map((e) => e.msg).join("; ") : res.statusText;
+    return typeof d === "string"
+      ? d
+      : Array.isArray(d)
+        ? d.map((e) => e.msg).join("; ")
+        : res.statusText;
   } catch {
     return res.statusText;
   }
@@ -36,26 +40,63 @@ export function viserCard(runId: number): ViserCard {
   const embed = h("div", { class: "viser-embed" });
 
   const show = (viewers: ViewerInfo[]) =>
-    mount(links, ...viewers.map((v) =>
-      h("div", { dataset: { viewer: String(v.id) } },
-        `${v.mode} viewer `,
-        h("a", { class: "button", href: v.url, target: "_blank", rel: "noopener", dataset: { open: "viser" } }, "open"),
-        " ",
-        h("button", { type: "button", class: "button", onclick: () => mount(embed,
-          h("iframe", { src: v.url, title: "viser viewer", style: "width:100%;height:600px;border:0" })) }, "embed"),
-        " ",
-        h("button", { type: "button", class: "button", onclick: () => void stop(v.id) }, "stop"))));
+    mount(
+      links,
+      ...viewers.map((v) =>
+        h(
+          "div",
+          { dataset: { viewer: String(v.id) } },
+          `${v.mode} viewer `,
+          h(
+            "a",
+            {
+              class: "button",
+              href: v.url,
+              target: "_blank",
+              rel: "noopener",
+              dataset: { open: "viser" },
+            },
+            "open",
+          ),
+          " ",
+          h(
+            "button",
+            {
+              type: "button",
+              class: "button",
+              onclick: () =>
+                mount(
+                  embed,
+                  h("iframe", {
+                    src: v.url,
+                    title: "viser viewer",
+                    style: "width:100%;height:600px;border:0",
+                  }),
+                ),
+            },
+            "embed",
+          ),
+          " ",
+          h("button", { type: "button", class: "button", onclick: () => void stop(v.id) }, "stop"),
+        ),
+      ),
+    );
 
   const refresh = async () => {
     const res = await fetch("/api/viewers");
-    if (res.ok) show(((await res.json()).data as ViewerInfo[]).filter((v) => v.run_id === runId && v.ready));
+    if (res.ok)
+      show(((await res.json()).data as ViewerInfo[]).filter((v) => v.run_id === runId && v.ready));
   };
 
   const start = async (mode: "live" | "replay") => {
     status.textContent = `starting the ${mode} viewer…`;
     const res = await fetch("/api/viewers", {
       method: "POST",
-      headers: { "Content-Type": "application/json", Accept: "application/json", ...CLIENT_HEADERS },
+      headers: {
+        "Content-Type": "application/json",
+        Accept: "application/json",
+        ...CLIENT_HEADERS,
+      },
       body: JSON.stringify({ run_id: runId, mode }),
     });
     status.textContent = res.ok ? "" : `could not start the viewer: ${await errorText(res)}`;
@@ -68,13 +109,40 @@ export function viserCard(runId: number): ViserCard {
     await refresh();
   };
 
-  const el = h("section", { class: "card viser-card", dataset: { card: "viser" } },
+  const el = h(
+    "section",
+    { class: "card viser-card", dataset: { card: "viser" } },
     h("h2", null, "viser viewer"),
-    h("p", { class: "muted small" }, "Run the policy live (set its target velocity with a slider) or scrub a recorded rollout."),
-    h("button", { type: "button", class: "button", onclick: () => void start("live"), dataset: { start: "live" } }, "run live"),
+    h(
+      "p",
+      { class: "muted small" },
+      "Run the policy live (set its target velocity with a slider) or scrub a recorded rollout.",
+    ),
+    h(
+      "button",
+      {
+        type: "button",
+        class: "button",
+        onclick: () => void start("live"),
+        dataset: { start: "live" },
+      },
+      "run live",
+    ),
     " ",
-    h("button", { type: "button", class: "button", onclick: () => void start("replay"), dataset: { start: "replay" } }, "replay rollout"),
-    status, links, embed);
+    h(
+      "button",
+      {
+        type: "button",
+        class: "button",
+        onclick: () => void start("replay"),
+        dataset: { start: "replay" },
+      },
+      "replay rollout",
+    ),
+    status,
+    links,
+    embed,
+  );
   void refresh();
   return { el };
 }

@@ -12,7 +12,14 @@ import { ChartGroup } from "../charts/timeseries";
 import { color } from "../charts/theme";
 import { CurveSet, chartColumns, groupKeys, isRewardKey } from "../lib/curves";
 import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
-import { HEADLINE_KEYS, durationSeconds, etaSeconds, flattenConfig, paramText, progress } from "../lib/runs";
+import {
+  HEADLINE_KEYS,
+  durationSeconds,
+  etaSeconds,
+  flattenConfig,
+  paramText,
+  progress,
+} from "../lib/runs";
 import { setQuery, type RouteContext } from "../router";
 import { chartControls, readChartState } from "../ui/controls";
 import { debounce, h, mount, progressBar, statusBadge } from "../ui/dom";
@@ -43,51 +50,121 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
   const artifactsCard = h("section", { class: "card" });
   const sections = h("div", { class: "sections" });
   const error = h("div", { class: "error", hidden: true });
-  const keyFilter = h("input", { type: "search", name: "keys", placeholder: "filter charts by key…", value: filter,
+  const keyFilter = h("input", {
+    type: "search",
+    name: "keys",
+    placeholder: "filter charts by key…",
+    value: filter,
     oninput: debounce((e: Event) => {
       filter = (e.target as HTMLInputElement).value;
       const q = new URLSearchParams(location.search);
       filter ? q.set("keys", filter) : q.delete("keys");
       setQuery(q);
       buildSections();
-    }, 200) });
+    }, 200),
+  });
   const rerun = rerunCard(id); // open in Rerun, λ heatmaps (views/run-rerun.ts)
   cards.append(configCard, latestCard, artifactsCard, rerun.el, viserCard(id).el); // views/run-viser.ts
-  mount(root, error, header,
-    h("div", { class: "toolbar" }, chartControls(st, (what) => (what === "smooth" ? redrawAll() : buildSections())), keyFilter),
-    cards, sections);
+  mount(
+    root,
+    error,
+    header,
+    h(
+      "div",
+      { class: "toolbar" },
+      chartControls(st, (what) => (what === "smooth" ? redrawAll() : buildSections())),
+      keyFilter,
+    ),
+    cards,
+    sections,
+  );
   const closeLogs = mountLogTail(root, id); // the job's live log tail, below the charts
 
   const bound = () => {
     const b = Number(run ? flattenConfig(run.config).bound : NaN);
-    return run && run.config && flattenConfig(run.config).bound != null && Number.isFinite(b) ? b : null;
+    return run && run.config && flattenConfig(run.config).bound != null && Number.isFinite(b)
+      ? b
+      : null;
   };
 
   const renderHeader = () => {
     if (!run) return;
     const p = progress(run);
     const eta = etaSeconds(run);
-    mount(header,
+    mount(
+      header,
       h("h1", null, `#${run.id} ${run.name ?? ""}`, " ", statusBadge(run.status)),
-      h("div", { class: "meta" },
-        [["task", run.task], ["method", run.method], ["seed", run.seed], ["bound", flattenConfig(run.config).bound], ["α", flattenConfig(run.config).alpha]]
+      h(
+        "div",
+        { class: "meta" },
+        [
+          ["task", run.task],
+          ["method", run.method],
+          ["seed", run.seed],
+          ["bound", flattenConfig(run.config).bound],
+          ["α", flattenConfig(run.config).alpha],
+        ]
           .filter(([, v]) => v !== null && v !== undefined)
-          .map(([k, v]) => h("span", { class: "meta-item" }, h("span", { class: "muted" }, `${k} `), paramText(v))),
-        h("span", { class: "meta-item" }, h("span", { class: "muted" }, "duration "), fmtDuration(durationSeconds(run))),
-        eta !== undefined ? h("span", { class: "meta-item" }, h("span", { class: "muted" }, "ETA "), fmtDuration(eta)) : null,
+          .map(([k, v]) =>
+            h("span", { class: "meta-item" }, h("span", { class: "muted" }, `${k} `), paramText(v)),
+          ),
+        h(
+          "span",
+          { class: "meta-item" },
+          h("span", { class: "muted" }, "duration "),
+          fmtDuration(durationSeconds(run)),
+        ),
+        eta !== undefined
+          ? h(
+              "span",
+              { class: "meta-item" },
+              h("span", { class: "muted" }, "ETA "),
+              fmtDuration(eta),
+            )
+          : null,
         h("span", { class: "meta-item grow" }, progressBar(p)),
-        h("a", { class: "button", href: api.metricsCsvUrl(run.id), download: `run-${run.id}-metrics.csv` }, "metrics CSV"),
-        h("a", { class: "button", href: `/compare?ids=${run.id}` }, "compare…")));
+        h(
+          "a",
+          {
+            class: "button",
+            href: api.metricsCsvUrl(run.id),
+            download: `run-${run.id}-metrics.csv`,
+          },
+          "metrics CSV",
+        ),
+        h("a", { class: "button", href: `/compare?ids=${run.id}` }, "compare…"),
+      ),
+    );
   };
 
   const renderConfig = () => {
     if (!run) return;
     const flat = flattenConfig(run.config);
-    mount(configCard, h("h2", null, "Config"),
-      h("div", { class: "kv-scroll" }, h("table", { class: "kv" },
-        Object.keys(flat).sort().map((k) => h("tr", null, h("th", null, k), h("td", { class: "mono" }, paramText(flat[k])))))),
-      run.tags.length ? h("div", { class: "tags" }, run.tags.map((t) => h("span", { class: "tag" }, t))) : null,
-      run.notes ? h("p", { class: "muted" }, run.notes) : null);
+    mount(
+      configCard,
+      h("h2", null, "Config"),
+      h(
+        "div",
+        { class: "kv-scroll" },
+        h(
+          "table",
+          { class: "kv" },
+          Object.keys(flat)
+            .sort()
+            .map((k) =>
+              h("tr", null, h("th", null, k), h("td", { class: "mono" }, paramText(flat[k]))),
+            ),
+        ),
+      ),
+      run.tags.length
+        ? h(
+            "div",
+            { class: "tags" },
+            run.tags.map((t) => h("span", { class: "tag" }, t)),
+          )
+        : null,
+      run.notes ? h("p", { class: "muted" }, run.notes) : null,
+    );
   };
 
   const renderLatest = () => {
@@ -100,12 +177,25 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
       while (i >= 0 && c.y[i] === null) i--;
       rows.push([name, key, i >= 0 ? (c.y[i] as number) : undefined, i >= 0 ? c.x[i] : undefined]);
     }
-    mount(latestCard, h("h2", null, "Latest evaluation"),
+    mount(
+      latestCard,
+      h("h2", null, "Latest evaluation"),
       rows.length
-        ? h("table", { class: "kv" }, rows.map(([name, key, v, step]) => h("tr", { dataset: { key } },
-            h("th", { title: key }, name), h("td", { class: "num mono", dataset: { latest: name } }, fmtNum(v)),
-            h("td", { class: "muted small" }, step !== undefined ? `@ ${fmtSteps(step)}` : ""))))
-        : h("p", { class: "muted" }, "No evaluation yet."));
+        ? h(
+            "table",
+            { class: "kv" },
+            rows.map(([name, key, v, step]) =>
+              h(
+                "tr",
+                { dataset: { key } },
+                h("th", { title: key }, name),
+                h("td", { class: "num mono", dataset: { latest: name } }, fmtNum(v)),
+                h("td", { class: "muted small" }, step !== undefined ? `@ ${fmtSteps(step)}` : ""),
+              ),
+            ),
+          )
+        : h("p", { class: "muted" }, "No evaluation yet."),
+    );
   };
 
   const renderArtifacts = async () => {
@@ -115,34 +205,82 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     } catch {
       /* shown as empty; the run itself reports load errors */
     }
-    mount(artifactsCard, h("h2", null, `Artifacts (${list.length})`),
+    mount(
+      artifactsCard,
+      h("h2", null, `Artifacts (${list.length})`),
       list.length
-        ? h("div", { class: "kv-scroll" }, h("table", { class: "kv artifacts" }, list.map((a) => h("tr", null,
-            h("td", null, h("span", { class: "tag" }, a.kind)),
-            h("td", null, h("a", { href: api.fileUrl(id, a.path), download: a.path.split("/").pop() }, a.path)),
-            h("td", { class: "muted small num" }, a.step !== null ? `@ ${fmtSteps(a.step)}` : ""),
-            h("td", { class: "muted small num" }, `${(a.size / 1024).toFixed(1)} KiB`)))))
-        : h("p", { class: "muted" }, "No artifacts yet."));
+        ? h(
+            "div",
+            { class: "kv-scroll" },
+            h(
+              "table",
+              { class: "kv artifacts" },
+              list.map((a) =>
+                h(
+                  "tr",
+                  null,
+                  h("td", null, h("span", { class: "tag" }, a.kind)),
+                  h(
+                    "td",
+                    null,
+                    h(
+                      "a",
+                      { href: api.fileUrl(id, a.path), download: a.path.split("/").pop() },
+                      a.path,
+                    ),
+                  ),
+                  h(
+                    "td",
+                    { class: "muted small num" },
+                    a.step !== null ? `@ ${fmtSteps(a.step)}` : "",
+                  ),
+                  h("td", { class: "muted small num" }, `${(a.size / 1024).toFixed(1)} KiB`),
+                ),
+              ),
+            ),
+          )
+        : h("p", { class: "muted" }, "No artifacts yet."),
+    );
   };
 
-  const columns = (key: string) => chartColumns(curves.along(key, st.x), st.smooth, st.logY, isRewardKey(key) ? bound() : null);
+  const columns = (key: string) =>
+    chartColumns(curves.along(key, st.x), st.smooth, st.logY, isRewardKey(key) ? bound() : null);
 
   const addChart = (key: string, grid: HTMLElement, i: number) => {
     const el = h("div", { class: "chart-el" });
-    const card = h("div", { class: "chart-card", dataset: { key, points: String(curves.count(key)) } }, el);
+    const card = h(
+      "div",
+      { class: "chart-card", dataset: { key, points: String(curves.count(key)) } },
+      el,
+    );
     grid.append(card);
     const c = color(i);
     const b = isRewardKey(key) ? bound() : null;
-    const u = group.add(el, {
-      title: key,
-      xTime: st.x === "wall_time",
-      logY: st.logY,
-      lines: [
-        { label: "raw", color: c, faint: true },
-        { label: st.smooth > 0 ? `EMA ${st.smooth.toFixed(2)}` : "value", color: c },
-        ...(b !== null ? [{ label: `bound ${b}`, color: getComputedStyle(document.documentElement).getPropertyValue("--bound").trim() || "#dc2626", dash: [6, 4], width: 1.25 }] : []),
-      ],
-    }, columns(key));
+    const u = group.add(
+      el,
+      {
+        title: key,
+        xTime: st.x === "wall_time",
+        logY: st.logY,
+        lines: [
+          { label: "raw", color: c, faint: true },
+          { label: st.smooth > 0 ? `EMA ${st.smooth.toFixed(2)}` : "value", color: c },
+          ...(b !== null
+            ? [
+                {
+                  label: `bound ${b}`,
+                  color:
+                    getComputedStyle(document.documentElement).getPropertyValue("--bound").trim() ||
+                    "#dc2626",
+                  dash: [6, 4],
+                  width: 1.25,
+                },
+              ]
+            : []),
+        ],
+      },
+      columns(key),
+    );
     charts.set(key, { u, card });
   };
 
@@ -151,9 +289,20 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     group.destroy();
     group = new ChartGroup();
     charts.clear();
-    const keys = curves.keys().filter((k) => !filter || k.toLowerCase().includes(filter.toLowerCase()));
+    const keys = curves
+      .keys()
+      .filter((k) => !filter || k.toLowerCase().includes(filter.toLowerCase()));
     if (!keys.length) {
-      mount(sections, h("p", { class: "muted empty" }, curves.keys().length ? "No metric matches the filter." : "No metrics logged yet — charts appear as points arrive."));
+      mount(
+        sections,
+        h(
+          "p",
+          { class: "muted empty" },
+          curves.keys().length
+            ? "No metric matches the filter."
+            : "No metrics logged yet — charts appear as points arrive.",
+        ),
+      );
       return;
     }
     mount(sections);
@@ -161,8 +310,17 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
       const grid = h("div", { class: "chart-grid" });
       // Per-target evaluation groups of conditional runs are many: closed until asked for.
       const open = !name.includes("z=");
-      const det = h("details", { class: "section", open, dataset: { group: name } },
-        h("summary", null, h("span", { class: "section-title" }, name), h("span", { class: "muted small" }, ` ${ks.length} chart${ks.length > 1 ? "s" : ""}`)), grid);
+      const det = h(
+        "details",
+        { class: "section", open, dataset: { group: name } },
+        h(
+          "summary",
+          null,
+          h("span", { class: "section-title" }, name),
+          h("span", { class: "muted small" }, ` ${ks.length} chart${ks.length > 1 ? "s" : ""}`),
+        ),
+        grid,
+      );
       sections.append(det);
       const fill = () => {
         if (grid.childElementCount) return;
@@ -175,7 +333,9 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
 
   const redrawAll = () => {
     for (const [key, { u }] of charts) {
-      u.setSeries(2, { label: st.smooth > 0 ? `EMA ${st.smooth.toFixed(2)}` : "value" } as uPlot.Series);
+      u.setSeries(2, {
+        label: st.smooth > 0 ? `EMA ${st.smooth.toFixed(2)}` : "value",
+      } as uPlot.Series);
       group.update(u, columns(key));
     }
   };

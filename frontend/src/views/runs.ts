@@ -11,8 +11,16 @@ import { RUN_STATUSES, type Job, type Run, type RunStatus } from "../api/types";
 import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
 import { canCancel, canRetry, isActive, jobsByRun } from "../lib/jobs";
 import {
-  HEADLINE_KEYS, compareValues, durationSeconds, etaSeconds, latest, latestStep, paramOf, paramText,
-  progress, summaryKeys,
+  HEADLINE_KEYS,
+  compareValues,
+  durationSeconds,
+  etaSeconds,
+  latest,
+  latestStep,
+  paramOf,
+  paramText,
+  progress,
+  summaryKeys,
 } from "../lib/runs";
 import { setQuery, type RouteContext } from "../router";
 import { getSelection, setSelection } from "../ui/selection";
@@ -44,7 +52,13 @@ function metricCol(id: string): Col {
   if (id.startsWith("h:")) {
     const name = id.slice(2);
     const keys = HEADLINE_KEYS[name] ?? [];
-    return { id, label: `eval ${name}`, title: keys.join(" | "), value: (r) => latest(r, keys), num: true };
+    return {
+      id,
+      label: `eval ${name}`,
+      title: keys.join(" | "),
+      value: (r) => latest(r, keys),
+      num: true,
+    };
   }
   const key = id.slice(2);
   return { id, label: key, title: key, value: (r) => latest(r, key), num: true };
@@ -58,8 +72,19 @@ function baseCols(): Col[] {
     cell: (r) => paramText(paramOf(r, name)),
   });
   return [
-    { id: "id", label: "#", value: (r) => r.id, cell: (r) => h("a", { href: `/runs/${r.id}` }, String(r.id)), num: true },
-    { id: "name", label: "name", value: (r) => r.name ?? "", cell: (r) => h("a", { href: `/runs/${r.id}`, title: r.name ?? "" }, r.name ?? `run ${r.id}`) },
+    {
+      id: "id",
+      label: "#",
+      value: (r) => r.id,
+      cell: (r) => h("a", { href: `/runs/${r.id}` }, String(r.id)),
+      num: true,
+    },
+    {
+      id: "name",
+      label: "name",
+      value: (r) => r.name ?? "",
+      cell: (r) => h("a", { href: `/runs/${r.id}`, title: r.name ?? "" }, r.name ?? `run ${r.id}`),
+    },
     { id: "status", label: "status", value: (r) => r.status, cell: (r) => statusBadge(r.status) },
     param("task", "task"),
     param("method", "method"),
@@ -76,21 +101,57 @@ function progressCell(r: Run, job: Job | undefined): HTMLElement {
     const p = job.progress;
     const rate = p.steps_per_s ? ` · ${fmtNum(p.steps_per_s, 1)}/s` : "";
     const eta = p.eta_s !== null && job.state === "running" ? ` · ETA ${fmtDuration(p.eta_s)}` : "";
-    const text = job.state === "queued" ? "queued" : `${fmtSteps(p.steps_done)}/${fmtSteps(p.steps_total)}${rate}${eta}`;
-    return h("div", { class: "progress-cell", dataset: { jobId: String(job.id), fraction: String(p.fraction ?? ""), eta: String(p.eta_s ?? "") } },
-      progressBar(p.fraction ?? undefined), h("span", { class: "muted small" }, text));
+    const text =
+      job.state === "queued"
+        ? "queued"
+        : `${fmtSteps(p.steps_done)}/${fmtSteps(p.steps_total)}${rate}${eta}`;
+    return h(
+      "div",
+      {
+        class: "progress-cell",
+        dataset: {
+          jobId: String(job.id),
+          fraction: String(p.fraction ?? ""),
+          eta: String(p.eta_s ?? ""),
+        },
+      },
+      progressBar(p.fraction ?? undefined),
+      h("span", { class: "muted small" }, text),
+    );
   }
   const p = progress(r);
   const eta = etaSeconds(r);
-  return h("div", { class: "progress-cell" }, progressBar(p), h("span", { class: "muted small" },
-    `${fmtSteps(latestStep(r))}${eta !== undefined ? ` · ETA ${fmtDuration(eta)}` : ""}`));
+  return h(
+    "div",
+    { class: "progress-cell" },
+    progressBar(p),
+    h(
+      "span",
+      { class: "muted small" },
+      `${fmtSteps(latestStep(r))}${eta !== undefined ? ` · ETA ${fmtDuration(eta)}` : ""}`,
+    ),
+  );
 }
 
-function tailCols(jobs: Map<number, Job>, act: (job: Job, action: "cancel" | "retry") => void): Col[] {
+function tailCols(
+  jobs: Map<number, Job>,
+  act: (job: Job, action: "cancel" | "retry") => void,
+): Col[] {
   const fraction = (r: Run) => jobs.get(r.id)?.progress.fraction ?? progress(r);
   return [
-    { id: "progress", label: "progress", value: fraction, cell: (r) => progressCell(r, jobs.get(r.id)) },
-    { id: "duration", label: "duration", value: (r) => durationSeconds(r), cell: (r) => fmtDuration(durationSeconds(r)), num: true },
+    {
+      id: "progress",
+      label: "progress",
+      value: fraction,
+      cell: (r) => progressCell(r, jobs.get(r.id)),
+    },
+    {
+      id: "duration",
+      label: "duration",
+      value: (r) => durationSeconds(r),
+      cell: (r) => fmtDuration(durationSeconds(r)),
+      num: true,
+    },
     {
       id: "actions",
       label: "",
@@ -99,10 +160,35 @@ function tailCols(jobs: Map<number, Job>, act: (job: Job, action: "cancel" | "re
       cell: (r) => {
         const job = jobs.get(r.id);
         if (!job) return "";
-        return h("div", { class: "row-actions" },
-          canCancel(job.state) ? h("button", { type: "button", name: "cancel", title: `cancel job ${job.id}`, onclick: () => act(job, "cancel") }, "Cancel") : null,
-          canRetry(job.state) ? h("button", { type: "button", name: "retry", title: `queue job ${job.id} again (resumes from its checkpoint)`, onclick: () => act(job, "retry") }, "Retry") : null,
-          job.state === "cancelling" ? h("span", { class: "muted small" }, "cancelling…") : null);
+        return h(
+          "div",
+          { class: "row-actions" },
+          canCancel(job.state)
+            ? h(
+                "button",
+                {
+                  type: "button",
+                  name: "cancel",
+                  title: `cancel job ${job.id}`,
+                  onclick: () => act(job, "cancel"),
+                },
+                "Cancel",
+              )
+            : null,
+          canRetry(job.state)
+            ? h(
+                "button",
+                {
+                  type: "button",
+                  name: "retry",
+                  title: `queue job ${job.id} again (resumes from its checkpoint)`,
+                  onclick: () => act(job, "retry"),
+                },
+                "Retry",
+              )
+            : null,
+          job.state === "cancelling" ? h("span", { class: "muted small" }, "cancelling…") : null,
+        );
       },
     },
   ];
@@ -117,8 +203,13 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     params: parseParamFilter(query.get("param") ?? ""),
   };
   let sort = query.get("sort") ?? "-id";
-  let metricCols: string[] = (query.get("cols") ?? localStorage.getItem(COLS_KEY) ?? DEFAULT_METRIC_COLS.join(","))
-    .split(",").filter(Boolean);
+  let metricCols: string[] = (
+    query.get("cols") ??
+    localStorage.getItem(COLS_KEY) ??
+    DEFAULT_METRIC_COLS.join(",")
+  )
+    .split(",")
+    .filter(Boolean);
   let runs: Run[] = [];
   let jobs = new Map<number, Job>();
   const fresh = new Set((query.get("new") ?? "").split(",").map(Number).filter(Boolean));
@@ -133,7 +224,9 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     if (filters.status) q.set("status", filters.status);
     if (filters.task) q.set("task", filters.task);
     if (filters.method) q.set("method", filters.method);
-    const p = Object.entries(filters.params ?? {}).map(([k, v]) => `${k}=${v}`).join(",");
+    const p = Object.entries(filters.params ?? {})
+      .map(([k, v]) => `${k}=${v}`)
+      .join(",");
     if (p) q.set("param", p);
     if (sort !== "-id") q.set("sort", sort);
     setQuery(q);
@@ -141,28 +234,71 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
 
   // -- filter bar ---------------------------------------------------------------------------
   const select = (name: "status" | "task" | "method", options: string[]) =>
-    h("select", { name, "aria-label": name, onchange: (e: Event) => {
-      (filters as Record<string, unknown>)[name] = (e.target as HTMLSelectElement).value;
-      reload();
-    } }, h("option", { value: "" }, `all ${name === "status" ? "statuses" : name + "s"}`),
-    options.map((o) => h("option", { value: o, selected: (filters as Record<string, unknown>)[name] === o }, o)));
+    h(
+      "select",
+      {
+        name,
+        "aria-label": name,
+        onchange: (e: Event) => {
+          (filters as Record<string, unknown>)[name] = (e.target as HTMLSelectElement).value;
+          reload();
+        },
+      },
+      h("option", { value: "" }, `all ${name === "status" ? "statuses" : name + "s"}`),
+      options.map((o) =>
+        h("option", { value: o, selected: (filters as Record<string, unknown>)[name] === o }, o),
+      ),
+    );
   const statusSel = select("status", [...RUN_STATUSES]);
   const taskSel = h("span");
   const methodSel = h("span");
-  const search = h("input", { type: "search", name: "q", placeholder: "filter: name, task, method, params…", value: filters.q, class: "grow",
-    oninput: debounce((e: Event) => { filters.q = (e.target as HTMLInputElement).value; reload(); }, 250) });
-  const paramIn = h("input", { type: "text", name: "param", placeholder: "param=value, …", title: "exact param values, e.g. alpha=0.001, target=0.1",
+  const search = h("input", {
+    type: "search",
+    name: "q",
+    placeholder: "filter: name, task, method, params…",
+    value: filters.q,
+    class: "grow",
+    oninput: debounce((e: Event) => {
+      filters.q = (e.target as HTMLInputElement).value;
+      reload();
+    }, 250),
+  });
+  const paramIn = h("input", {
+    type: "text",
+    name: "param",
+    placeholder: "param=value, …",
+    title: "exact param values, e.g. alpha=0.001, target=0.1",
     value: query.get("param") ?? "",
-    onchange: (e: Event) => { filters.params = parseParamFilter((e.target as HTMLInputElement).value); reload(); } });
-  const csv = h("a", { class: "button", href: api.runsCsvUrl(filters), download: "runs.csv" }, "CSV");
+    onchange: (e: Event) => {
+      filters.params = parseParamFilter((e.target as HTMLInputElement).value);
+      reload();
+    },
+  });
+  const csv = h(
+    "a",
+    { class: "button", href: api.runsCsvUrl(filters), download: "runs.csv" },
+    "CSV",
+  );
   const compareBtn = h("a", { class: "button primary", href: "/compare" }, "Compare");
   const colPicker = h("details", { class: "dropdown" });
   const info = h("span", { class: "muted" });
   const table = h("table", { class: "runs-table" });
   const error = h("div", { class: "error", hidden: true });
 
-  mount(root,
-    h("div", { class: "toolbar" }, search, statusSel, taskSel, methodSel, paramIn, colPicker, csv, compareBtn),
+  mount(
+    root,
+    h(
+      "div",
+      { class: "toolbar" },
+      search,
+      statusSel,
+      taskSel,
+      methodSel,
+      paramIn,
+      colPicker,
+      csv,
+      compareBtn,
+    ),
     error,
     h("div", { class: "table-wrap" }, table),
     h("div", { class: "muted small footer-line" }, info),
@@ -179,18 +315,35 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
 
   const renderColPicker = () => {
     const keys = summaryKeys(runs);
-    const box = (id: string, label: string) => h("label", { class: "check" },
-      h("input", { type: "checkbox", checked: metricCols.includes(id), onchange: (e: Event) => {
-        metricCols = (e.target as HTMLInputElement).checked ? [...metricCols, id] : metricCols.filter((c) => c !== id);
-        localStorage.setItem(COLS_KEY, metricCols.join(","));
-        renderTable();
-      } }), label);
-    mount(colPicker, h("summary", { class: "button" }, "Columns"),
-      h("div", { class: "dropdown-body" },
+    const box = (id: string, label: string) =>
+      h(
+        "label",
+        { class: "check" },
+        h("input", {
+          type: "checkbox",
+          checked: metricCols.includes(id),
+          onchange: (e: Event) => {
+            metricCols = (e.target as HTMLInputElement).checked
+              ? [...metricCols, id]
+              : metricCols.filter((c) => c !== id);
+            localStorage.setItem(COLS_KEY, metricCols.join(","));
+            renderTable();
+          },
+        }),
+        label,
+      );
+    mount(
+      colPicker,
+      h("summary", { class: "button" }, "Columns"),
+      h(
+        "div",
+        { class: "dropdown-body" },
         h("div", { class: "muted small" }, "headline (first key present)"),
         Object.keys(HEADLINE_KEYS).map((n) => box(`h:${n}`, `eval ${n}`)),
         h("div", { class: "muted small" }, "metric keys (latest value)"),
-        keys.map((k) => box(`m:${k}`, k))));
+        keys.map((k) => box(`m:${k}`, k)),
+      ),
+    );
   };
 
   const updateCompare = () => {
@@ -202,7 +355,11 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   };
 
   const act = async (job: Job, action: "cancel" | "retry") => {
-    if (action === "cancel" && !confirm(`Cancel job ${job.id} (run #${job.run_id})? A running job checkpoints and stops.`)) return;
+    if (
+      action === "cancel" &&
+      !confirm(`Cancel job ${job.id} (run #${job.run_id})? A running job checkpoints and stops.`)
+    )
+      return;
     try {
       await (action === "cancel" ? api.cancelJob(job.id) : api.retryJob(job.id));
       error.hidden = true;
@@ -224,37 +381,110 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       if (missing(sortCol.value(a)) || missing(sortCol.value(b))) return c;
       return desc ? -c : c;
     });
-    const allBox = h("input", { type: "checkbox", "aria-label": "select all", checked: rows.length > 0 && rows.every((r) => selected.has(r.id)),
+    const allBox = h("input", {
+      type: "checkbox",
+      "aria-label": "select all",
+      checked: rows.length > 0 && rows.every((r) => selected.has(r.id)),
       onchange: (e: Event) => {
-        for (const r of rows) (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
+        for (const r of rows)
+          (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
         updateCompare();
-        renderTable();
-      } });
-    const head = h("tr", null, h("th", null, allBox), cols.map((c) => h("th", {
-      class: `sortable${c.num ? " num" : ""}${sortCol.id === c.id ? (desc ? " desc" : " asc") : ""}`,
-      title: c.title ?? `sort by ${c.label}`,
-      dataset: { col: c.id },
-      onclick: () => {
-        sort = sort === c.id ? `-${c.id}` : c.id;
-        syncUrl();
         renderTable();
       },
-    }, c.label)));
-    const body = rows.map((r) => h("tr", { dataset: { runId: String(r.id), jobState: jobs.get(r.id)?.state ?? "" },
-      class: [selected.has(r.id) ? "selected" : "", fresh.has(r.id) ? "new" : ""].join(" ").trim() },
-      h("td", null, h("input", { type: "checkbox", "aria-label": `select run ${r.id}`, checked: selected.has(r.id), onchange: (e: Event) => {
-        (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
-        updateCompare();
-        (e.target as HTMLElement).closest("tr")?.classList.toggle("selected");
-      } })),
-      cols.map((c) => h("td", { class: c.num ? "num" : "", dataset: { col: c.id } },
-        c.cell ? c.cell(r) : c.num ? fmtNum(c.value(r) as number | undefined) : paramText(c.value(r))))));
-    mount(table, h("thead", null, head), h("tbody", null, body.length ? body : h("tr", null,
-      h("td", { colspan: cols.length + 1, class: "muted empty" }, count === 0 && !hasFilters() ? ["No runs yet. ", h("a", { href: "/launch" }, "Launch one"), " or start one with `anycost train …`."] : "No runs match these filters."))));
+    });
+    const head = h(
+      "tr",
+      null,
+      h("th", null, allBox),
+      cols.map((c) =>
+        h(
+          "th",
+          {
+            class: `sortable${c.num ? " num" : ""}${sortCol.id === c.id ? (desc ? " desc" : " asc") : ""}`,
+            title: c.title ?? `sort by ${c.label}`,
+            dataset: { col: c.id },
+            onclick: () => {
+              sort = sort === c.id ? `-${c.id}` : c.id;
+              syncUrl();
+              renderTable();
+            },
+          },
+          c.label,
+        ),
+      ),
+    );
+    const body = rows.map((r) =>
+      h(
+        "tr",
+        {
+          dataset: { runId: String(r.id), jobState: jobs.get(r.id)?.state ?? "" },
+          class: [selected.has(r.id) ? "selected" : "", fresh.has(r.id) ? "new" : ""]
+            .join(" ")
+            .trim(),
+        },
+        h(
+          "td",
+          null,
+          h("input", {
+            type: "checkbox",
+            "aria-label": `select run ${r.id}`,
+            checked: selected.has(r.id),
+            onchange: (e: Event) => {
+              (e.target as HTMLInputElement).checked ? selected.add(r.id) : selected.delete(r.id);
+              updateCompare();
+              (e.target as HTMLElement).closest("tr")?.classList.toggle("selected");
+            },
+          }),
+        ),
+        cols.map((c) =>
+          h(
+            "td",
+            { class: c.num ? "num" : "", dataset: { col: c.id } },
+            c.cell
+              ? c.cell(r)
+              : c.num
+                ? fmtNum(c.value(r) as number | undefined)
+                : paramText(c.value(r)),
+          ),
+        ),
+      ),
+    );
+    mount(
+      table,
+      h("thead", null, head),
+      h(
+        "tbody",
+        null,
+        body.length
+          ? body
+          : h(
+              "tr",
+              null,
+              h(
+                "td",
+                { colspan: cols.length + 1, class: "muted empty" },
+                count === 0 && !hasFilters()
+                  ? [
+                      "No runs yet. ",
+                      h("a", { href: "/launch" }, "Launch one"),
+                      " or start one with `anycost train …`.",
+                    ]
+                  : "No runs match these filters.",
+              ),
+            ),
+      ),
+    );
     info.textContent = `${runs.length} of ${count} runs`;
   };
 
-  const hasFilters = () => Boolean(filters.q || filters.status || filters.task || filters.method || Object.keys(filters.params ?? {}).length);
+  const hasFilters = () =>
+    Boolean(
+      filters.q ||
+      filters.status ||
+      filters.task ||
+      filters.method ||
+      Object.keys(filters.params ?? {}).length,
+    );
 
   const load = async () => {
     ctrl?.abort();
@@ -263,7 +493,11 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       // Jobs are optional: runs logged from outside have none, and an old server has no jobs API.
       const [page, jobList] = await Promise.all([
         api.listRuns(filters, 1000, ctrl.signal),
-        api.listJobs({}, ctrl.signal).catch((e: Error) => (e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] })),
+        api
+          .listJobs({}, ctrl.signal)
+          .catch((e: Error) =>
+            e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] },
+          ),
       ]);
       runs = page.data;
       jobs = jobsByRun(jobList.data);
@@ -286,23 +520,34 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
 
   if (hasFilters()) {
     // Offer every task and method in the selects even when the first page is filtered.
-    api.listRuns({}, 1000).then((p) => {
-      for (const r of p.data) {
-        if (r.task) facets.task.add(r.task);
-        if (r.method) facets.method.add(r.method);
-      }
-      renderFacets();
-    }).catch(() => undefined);
+    api
+      .listRuns({}, 1000)
+      .then((p) => {
+        for (const r of p.data) {
+          if (r.task) facets.task.add(r.task);
+          if (r.method) facets.method.add(r.method);
+        }
+        renderFacets();
+      })
+      .catch(() => undefined);
   }
   updateCompare();
   void load();
   const refresh = throttle(() => void load(), 1500);
-  const close = subscribe("/api/stream", { metrics: refresh, status: refresh, artifact: refresh, reconnected: refresh });
+  const close = subscribe("/api/stream", {
+    metrics: refresh,
+    status: refresh,
+    artifact: refresh,
+    reconnected: refresh,
+  });
   // Durations of running runs tick even without new data.
   const tick = setInterval(() => runs.some((r) => r.status === "running") && renderTable(), 5000);
   // Queued jobs start and running ones move on without a stream event for every step: poll
   // while any job is active.
-  const poll = setInterval(() => [...jobs.values()].some((j) => isActive(j.state)) && refresh(), 3000);
+  const poll = setInterval(
+    () => [...jobs.values()].some((j) => isActive(j.state)) && refresh(),
+    3000,
+  );
   return () => {
     close();
     refresh.cancel();

@@ -18,27 +18,104 @@ function cellText(table: Table, stats: Record<string, { mean: number; n: number 
 
 function renderTable(id: string, title: string, caption: string, table: Table): HTMLElement {
   const hasSub = table.rows.some((r) => r.sub);
-  return h("section", { class: "card paper-table", id, dataset: { table: id } },
-    h("div", { class: "card-head" }, h("h2", null, title),
-      h("button", { class: "button", onclick: () => download(`${id}.csv`, toCsv(tableCsvRows(table))) }, "CSV")),
+  return h(
+    "section",
+    { class: "card paper-table", id, dataset: { table: id } },
+    h(
+      "div",
+      { class: "card-head" },
+      h("h2", null, title),
+      h(
+        "button",
+        { class: "button", onclick: () => download(`${id}.csv`, toCsv(tableCsvRows(table))) },
+        "CSV",
+      ),
+    ),
     h("p", { class: "muted small" }, caption),
-    h("table", { class: "data" },
-      h("thead", null, h("tr", null, h("th", null, id === "table1" ? "task" : "target"), hasSub ? h("th", null, "window") : null,
-        table.columns.map((c) => h("th", { class: "num" }, c.label, h("div", { class: "muted small" }, table.metrics.join(" / ")))))),
-      h("tbody", null, table.rows.length ? table.rows.map((r) => h("tr", { dataset: { row: r.label, window: r.sub ?? "" } },
-        h("td", null, r.label), hasSub ? h("td", { class: "muted" }, r.sub) : null,
-        table.columns.map((c) => {
-          const cell = r.cells[c.id];
-          const n = cell?.runIds.length ?? 0;
-          const std = table.metrics.map((m) => (cell?.stats[m]?.n ? fmtNum(cell.stats[m].std) : "–")).join(" / ");
-          return h("td", {
-            class: `num${r.best === c.id ? " best" : ""}`,
-            dataset: { col: c.id, n: String(n), ...Object.fromEntries(table.metrics.map((m) => [m, cell?.stats[m]?.n ? String(cell.stats[m].mean) : ""])) },
-            title: n ? `mean over ${n} run${n > 1 ? "s" : ""} (std ${std}); runs ${cell!.runIds.join(", ")}` : "no finished runs",
-          },
-          h("div", { class: "ours mono" }, cell ? cellText(table, cell.stats) : "–", n ? h("span", { class: "muted small" }, ` n=${n}`) : null),
-          cell?.paper ? h("div", { class: "paper muted small mono", title: "the paper's number" }, `paper ${cell.paper.map((v) => fmtNum(v)).join(" / ")}`) : null);
-        }))) : h("tr", null, h("td", { colspan: 2 + table.columns.length, class: "muted empty" }, "No finished runs for this table yet.")))));
+    h(
+      "table",
+      { class: "data" },
+      h(
+        "thead",
+        null,
+        h(
+          "tr",
+          null,
+          h("th", null, id === "table1" ? "task" : "target"),
+          hasSub ? h("th", null, "window") : null,
+          table.columns.map((c) =>
+            h(
+              "th",
+              { class: "num" },
+              c.label,
+              h("div", { class: "muted small" }, table.metrics.join(" / ")),
+            ),
+          ),
+        ),
+      ),
+      h(
+        "tbody",
+        null,
+        table.rows.length
+          ? table.rows.map((r) =>
+              h(
+                "tr",
+                { dataset: { row: r.label, window: r.sub ?? "" } },
+                h("td", null, r.label),
+                hasSub ? h("td", { class: "muted" }, r.sub) : null,
+                table.columns.map((c) => {
+                  const cell = r.cells[c.id];
+                  const n = cell?.runIds.length ?? 0;
+                  const std = table.metrics
+                    .map((m) => (cell?.stats[m]?.n ? fmtNum(cell.stats[m].std) : "–"))
+                    .join(" / ");
+                  return h(
+                    "td",
+                    {
+                      class: `num${r.best === c.id ? " best" : ""}`,
+                      dataset: {
+                        col: c.id,
+                        n: String(n),
+                        ...Object.fromEntries(
+                          table.metrics.map((m) => [
+                            m,
+                            cell?.stats[m]?.n ? String(cell.stats[m].mean) : "",
+                          ]),
+                        ),
+                      },
+                      title: n
+                        ? `mean over ${n} run${n > 1 ? "s" : ""} (std ${std}); runs ${cell!.runIds.join(", ")}`
+                        : "no finished runs",
+                    },
+                    h(
+                      "div",
+                      { class: "ours mono" },
+                      cell ? cellText(table, cell.stats) : "–",
+                      n ? h("span", { class: "muted small" }, ` n=${n}`) : null,
+                    ),
+                    cell?.paper
+                      ? h(
+                          "div",
+                          { class: "paper muted small mono", title: "the paper's number" },
+                          `paper ${cell.paper.map((v) => fmtNum(v)).join(" / ")}`,
+                        )
+                      : null,
+                  );
+                }),
+              ),
+            )
+          : h(
+              "tr",
+              null,
+              h(
+                "td",
+                { colspan: 2 + table.columns.length, class: "muted empty" },
+                "No finished runs for this table yet.",
+              ),
+            ),
+      ),
+    ),
+  );
 }
 
 export function tablesView(root: HTMLElement): () => void {
@@ -48,10 +125,27 @@ export function tablesView(root: HTMLElement): () => void {
 
   const render = (runs: Run[]) => {
     info.textContent = `From ${runs.length} finished (succeeded) runs; each cell is the mean over the runs (seeds) in it, the latest evaluation of each run (sampled actions). Hover a cell for std and run ids.`;
-    mount(body,
-      renderTable("table1", "Table I — control benchmarks", "Average per-step reward / penalty (control norm) over the full episode and the last half. Highlighted: lowest penalty of the row.", buildTable1(runs)),
-      renderTable("table2", "Table II — fixed target velocity", "Velocity overshoot [m/s] / penalty [W] per target bound; clipped reward with fixed α, and the constrained agent. Row ∞: unclipped reward (fixed-penalty). Highlighted: the α with the smallest |overshoot|.", buildTable2(runs)),
-      renderTable("table3", "Table III — target-conditioned policies", "Velocity overshoot / penalty of conditional policies at each evaluated target. Highlighted: the α with the smallest |overshoot|.", buildTable3(runs)));
+    mount(
+      body,
+      renderTable(
+        "table1",
+        "Table I — control benchmarks",
+        "Average per-step reward / penalty (control norm) over the full episode and the last half. Highlighted: lowest penalty of the row.",
+        buildTable1(runs),
+      ),
+      renderTable(
+        "table2",
+        "Table II — fixed target velocity",
+        "Velocity overshoot [m/s] / penalty [W] per target bound; clipped reward with fixed α, and the constrained agent. Row ∞: unclipped reward (fixed-penalty). Highlighted: the α with the smallest |overshoot|.",
+        buildTable2(runs),
+      ),
+      renderTable(
+        "table3",
+        "Table III — target-conditioned policies",
+        "Velocity overshoot / penalty of conditional policies at each evaluated target. Highlighted: the α with the smallest |overshoot|.",
+        buildTable3(runs),
+      ),
+    );
   };
 
   const load = async () => {
