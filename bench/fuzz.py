@@ -216,7 +216,7 @@ def _takes_any_text(schema: dict) -> bool:
     return any({k: v for k, v in o.items() if k not in _DOCS} in _ANY_TEXT for o in options)
 
 
-def _text_schema(case, location, name: str | None) -> dict | None:  # noqa: ANN001
+def _text_schema(case, location, name: str | None) -> dict | None:
     """The schema of the query parameter or form field `name`, or None if it is neither."""
     from schemathesis.core.parameters import ParameterLocation
 
@@ -231,7 +231,7 @@ def _text_schema(case, location, name: str | None) -> dict | None:  # noqa: ANN0
     return None
 
 
-def _reaches_server_as_valid(case, location, name: str | None, new_value: object) -> bool:  # noqa: ANN001
+def _reaches_server_as_valid(case, location, name: str | None, new_value: object) -> bool:
     """Whether a value the fuzzer made invalid is valid as sent: text for a parameter or form
     field that takes any text, or an empty list for an optional form field (a form sends nothing
     for it)."""
@@ -248,7 +248,7 @@ def _reaches_server_as_valid(case, location, name: str | None, new_value: object
     return False
 
 
-def _sent_form_fields(response) -> dict[str, str] | None:  # noqa: ANN001
+def _sent_form_fields(response) -> dict[str, str] | None:
     """The multipart form's text fields as the server received them (None: not a form)."""
     import email
     import email.policy
@@ -269,7 +269,7 @@ def _sent_form_fields(response) -> dict[str, str] | None:  # noqa: ANN001
     return fields
 
 
-def _form_as_sent_is_valid(case, failure, response) -> bool:  # noqa: ANN001
+def _form_as_sent_is_valid(case, failure, response) -> bool:
     """Whether every form field the failure names is valid as the server received it: absent
     or empty (and optional: an object value is serialised as fields of other names, and an empty
     field is "not given" in a form, as FastAPI reads it) or text the field takes as it is."""
@@ -291,7 +291,7 @@ def _form_as_sent_is_valid(case, failure, response) -> bool:  # noqa: ANN001
     return True
 
 
-def filter_failure(context, failure, case, response) -> bool:  # noqa: ANN001 - schemathesis hook
+def filter_failure(context, failure, case, response) -> bool:  # schemathesis hook
     """Keep every failure but an `accepted invalid data` one whose invalid values all reach the
     server as valid text (see _reaches_server_as_valid and _form_as_sent_is_valid)."""
     from schemathesis.core.failures import AcceptedNegativeData

@@ -26,7 +26,7 @@ PY = VENV / "bin" / "python"
 TEMPLATE_DB = HERE / ".peers" / "mlflow-empty.db"
 
 
-def ensure_installed(log) -> float:  # noqa: ANN001 - a print-like callable
+def ensure_installed(log) -> float:  # a print-like callable
     """Create the venv and pip-install mlflow unless already there; seconds spent (0 if cached)."""
     if PY.exists() and _has_mlflow():
         return 0.0
@@ -70,7 +70,7 @@ class MlflowServer:
             os.killpg(self.process.pid, 9)
 
 
-def start(workdir: Path, port: int, log) -> MlflowServer:  # noqa: ANN001
+def start(workdir: Path, port: int, log) -> MlflowServer:
     """`mlflow server` over a SQLite file in `workdir`, answering /health."""
     workdir.mkdir(parents=True, exist_ok=True)
     db = workdir / "mlflow.db"

@@ -32,13 +32,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import gymnasium as gym  # noqa: E402  (only in the SB3 venv)
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from eval_protocol import TrainingClock, evaluate_point, flat_obs, suite_env  # noqa: E402
-from stable_baselines3 import SAC  # noqa: E402
-from stable_baselines3 import __version__ as sb3_version  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+import gymnasium as gym  # only in the SB3 venv
+import numpy as np
+import torch
+from eval_protocol import TrainingClock, evaluate_point, flat_obs, suite_env
+from stable_baselines3 import SAC
+from stable_baselines3 import __version__ as sb3_version
+from stable_baselines3.common.callbacks import BaseCallback
 
 SETTINGS = {
     "learning_rate": 3e-4,

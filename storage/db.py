@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import sqlite3
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import sessionmaker
 
@@ -46,7 +47,7 @@ def make_engine(url: str, *, for_writes: bool = False) -> Engine:
     )
 
     @event.listens_for(engine, "connect")
-    def _sqlite_pragmas(dbapi_conn, _record):  # noqa: ANN001 - DBAPI objects
+    def _sqlite_pragmas(dbapi_conn: sqlite3.Connection, _record: object) -> None:
         # Let SQLAlchemy, not pysqlite, decide when transactions begin (see "begin" below).
         dbapi_conn.isolation_level = None
         cur = dbapi_conn.cursor()
@@ -61,7 +62,7 @@ def make_engine(url: str, *, for_writes: bool = False) -> Engine:
     begin = "BEGIN IMMEDIATE" if for_writes else "BEGIN"
 
     @event.listens_for(engine, "begin")
-    def _sqlite_begin(conn):  # noqa: ANN001
+    def _sqlite_begin(conn: Connection) -> None:
         conn.exec_driver_sql(begin)
 
     return engine

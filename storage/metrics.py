@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from typing import Any, cast
 
 import numpy as np
-from sqlalchemy import Connection, Table, case, delete, func, insert, select, text, update
+from sqlalchemy import Connection, Select, Table, case, delete, func, insert, select, text, update
 from sqlalchemy.dialects import postgresql, sqlite
 
 from storage import models
@@ -185,7 +185,7 @@ def rewind(conn: Connection, run_id: int, after_step: int) -> tuple[int, list[st
     return dropped, keys
 
 
-def _fetch(conn: Connection, q) -> list[tuple]:  # noqa: ANN001 - a Select
+def _fetch(conn: Connection, q: Select) -> list[tuple]:
     # Compiled once, run on the raw DBAPI cursor: SQLAlchemy's per-row blob processing costs more
     # than the query itself when a series is a few hundred 80 kB chunks. No ORDER BY: SQLite would
     # then scan the table in id order instead of using the index; rows are sorted by id here.

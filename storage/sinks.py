@@ -8,8 +8,9 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import httpx
 import orjson
@@ -17,6 +18,11 @@ import orjson
 from storage import protocol
 from storage.errors import NotFound, StorageError, storage_full_reason
 from storage.protocol import CLIENT_HEADER, url
+
+if TYPE_CHECKING:
+    from storage.store import Store
+
+T = TypeVar("T")
 
 
 class SinkUnavailable(StorageError):
@@ -31,7 +37,7 @@ class SinkFull(StorageError):
 class StoreSink:
     """Writes through storage.Store (sqlite:/// or postgresql:// tracking URIs)."""
 
-    def __init__(self, store):  # noqa: ANN001 - storage.Store, imported lazily by the tracker
+    def __init__(self, store: Store):  # imported lazily by the tracker
         self.store = store
 
     def create_run(self, **fields: Any) -> dict:
@@ -189,7 +195,9 @@ def _detail(r: httpx.Response) -> str:
     return d if isinstance(d, str) else json.dumps(d)[:500]
 
 
-def retry(fn, *, deadline_s: float, first_wait: float = 0.2, max_wait: float = 5.0):  # noqa: ANN001
+def retry(
+    fn: Callable[[], T], *, deadline_s: float, first_wait: float = 0.2, max_wait: float = 5.0
+) -> T:
     """Call `fn` until it stops raising SinkUnavailable or `deadline_s` passes (then re-raise)."""
     wait, start = first_wait, time.monotonic()
     while True:

@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
 
-from sqlalchemy import delete, func, or_, select
+from sqlalchemy import Connection, delete, func, or_, select
 from sqlalchemy.exc import IntegrityError
 
 from storage import entities, metrics, models
@@ -324,7 +324,7 @@ class Store:
                 conn, ids, keys, x, after_step, max_points, self.series_cache
             )
 
-    def _snapshot(self):  # noqa: ANN202 - a connection context
+    def _snapshot(self) -> Connection:
         """A read connection whose statements all see one snapshot (SQLite's BEGIN already does;
         PostgreSQL's default READ COMMITTED would give each statement its own)."""
         conn = self.engine.connect()

@@ -19,15 +19,16 @@ import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import orjson
 
 from storage.sinks import HttpSink, SinkFull, SinkUnavailable, StoreSink, retry
 
 log = logging.getLogger("anycost.tracker")
+T = TypeVar("T")
 
 # Where a trainer or viewer started without --tracking-uri finds its URI. The backend passes it
 # there, never on the command line: a database URL may hold a password, and /proc/PID/cmdline is
@@ -205,7 +206,7 @@ class Tracker:
         run = self._need_run()
         return self._call(lambda: self.sink.download_artifact(run, path, str(dest_dir)))
 
-    def _call(self, fn):  # noqa: ANN001
+    def _call(self, fn: Callable[[], T]) -> T:
         return retry(fn, deadline_s=self.call_timeout_s)
 
     # ---- metrics -----------------------------------------------------------------------------

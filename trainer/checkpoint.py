@@ -26,7 +26,7 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
         raise CheckpointError(f"checkpoint {path} does not exist")
     try:
         state = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as e:  # noqa: BLE001 - pickle refusals, truncated zips, bad magic: all "no"
+    except Exception as e:  # pickle refusals, truncated zips, bad magic: all "no"
         raise CheckpointError(f"checkpoint {path} refused: {_reason(e)}") from None
     if not isinstance(state, dict):
         raise CheckpointError(f"checkpoint {path} refused: not a trainer checkpoint (no dict)")

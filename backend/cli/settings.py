@@ -24,7 +24,7 @@ def settings_from(**flags: Any) -> Settings:
     try:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         migrate.upgrade(settings.database_url)
-    except Exception as e:  # noqa: BLE001 - any failure here is a bad URL or path: one line
+    except Exception as e:  # any failure here is a bad URL or path: one line
         first = (str(e).strip() or type(e).__name__).splitlines()[0]
         raise CliError(f"cannot open the database {settings.database_url}: {first}") from None
     return settings

@@ -113,7 +113,7 @@ class RayExecutor:
             return Outcome(None, status="cancelled", message=PENDING_STOP)
         try:
             status = self.client.get_job_status(handle.external_id)
-        except Exception as e:  # noqa: BLE001 - a cluster hiccup is not the job's end
+        except Exception as e:  # a cluster hiccup is not the job's end
             log.warning("job %s: cannot reach Ray (%s); will retry", handle.job_id, e)
             return None
         ended = status.is_terminal()
@@ -136,7 +136,7 @@ class RayExecutor:
     def _copy_logs(self, handle: Handle) -> None:
         try:
             text = self.client.get_job_logs(handle.external_id)
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             log.debug("job %s: no Ray logs yet (%s)", handle.job_id, e)
             return
         handle.log_file.parent.mkdir(parents=True, exist_ok=True)
@@ -148,7 +148,7 @@ class RayExecutor:
     def cancel(self, handle: Handle) -> None:
         try:
             self.client.stop_job(handle.external_id)
-        except Exception as e:  # noqa: BLE001 - already ended, or the cluster is away
+        except Exception as e:  # already ended, or the cluster is away
             log.warning("job %s: Ray stop_job failed: %s", handle.job_id, e)
 
     def kill(self, handle: Handle) -> None:
@@ -160,7 +160,7 @@ class RayExecutor:
         self.cancel(handle)
         try:
             pending = self.client.get_job_status(handle.external_id) == JobStatus.PENDING
-        except Exception:  # noqa: BLE001
+        except Exception:
             pending = False
         if pending:
             log.warning("job %s: %s", handle.job_id, PENDING_STOP)
@@ -171,6 +171,6 @@ class RayExecutor:
             return None
         try:
             self.client.get_job_status(job.external_id)
-        except Exception:  # noqa: BLE001 - unknown to this cluster: the attempt is lost
+        except Exception:  # unknown to this cluster: the attempt is lost
             return None
         return Handle(job.id, job.run_id, job.attempts, log_file, external_id=job.external_id)

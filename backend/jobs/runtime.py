@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from backend.jobs.progress import progress
 from backend.jobs.scheduler import Scheduler, build_scheduler
@@ -13,9 +13,12 @@ from storage import Store
 from storage.entities import Job
 from storage.jobs import JobQueue
 
+if TYPE_CHECKING:
+    from backend.settings import Settings
+
 
 class JobsRuntime:
-    def __init__(self, settings, store: Store):  # noqa: ANN001 - backend.settings.Settings
+    def __init__(self, settings: Settings, store: Store):
         self.store = store
         self.queue = JobQueue(store)
         self.scheduler: Scheduler | None = build_scheduler(settings, store)

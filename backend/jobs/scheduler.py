@@ -18,6 +18,7 @@ import logging
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from backend.jobs.command import TrainerTarget, describe_exit, last_error_line, log_relpath
 from backend.jobs.executor import Executor, Handle, Outcome
@@ -25,6 +26,9 @@ from backend.jobs.recovery import Recovery, WorkerId
 from storage import NotFound, Store
 from storage.entities import Job
 from storage.jobs import ACTIVE, ENDED_STATES, JobQueue
+
+if TYPE_CHECKING:
+    from backend.settings import Settings
 
 log = logging.getLogger("anycost.jobs")
 
@@ -98,7 +102,7 @@ class Scheduler:
         while not self._stop.is_set():
             try:
                 self.tick()
-            except Exception:  # noqa: BLE001 - one bad tick (database busy…) must not stop jobs
+            except Exception:  # one bad tick (database busy…) must not stop jobs
                 log.exception("scheduler tick failed; retrying")
             self._wake.wait(self.poll_interval)
             self._wake.clear()
@@ -135,7 +139,7 @@ class Scheduler:
         rel = log_relpath(job.id, job.attempts)
         try:
             handle = self.executor.start(job, log_file, resume=job.attempts > 1)
-        except Exception as e:  # noqa: BLE001 - e.g. Ray unreachable: the job fails, saying why
+        except Exception as e:  # e.g. Ray unreachable: the job fails, saying why
             log.exception("job %s: could not start", job.id)
             self.queue.finish(job.id, self.worker_id, "failed", None, f"could not start: {e}")
             self.queue.set_run_status(job.run_id, "failed")
@@ -269,13 +273,15 @@ def verdict(outcome: Outcome, run_status: str | None, cancel_requested: bool) ->
     return state
 
 
-def build_target(settings) -> TrainerTarget:  # noqa: ANN001 - backend.settings.Settings
+def build_target(settings: Settings) -> TrainerTarget:
     """Trainers write straight to the database unless ANYCOST_JOB_TRACKING_URI says otherwise."""
     uri = settings.job_tracking_uri or settings.database_url
     return TrainerTarget(tracking_uri=uri, data_dir=str(settings.data_dir))
 
 
-def build_scheduler(settings, store: Store, executor: str | None = None) -> Scheduler | None:  # noqa: ANN001
+def build_scheduler(
+    settings: Settings, store: Store, executor: str | None = None
+) -> Scheduler | None:
     """The scheduler the settings ask for; None when the executor is "off"."""
     from backend.settings import REPO_ROOT
 

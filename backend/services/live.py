@@ -253,7 +253,7 @@ class LiveHub:
                 await self.poll_once()
             except asyncio.CancelledError:
                 raise
-            except Exception:  # noqa: BLE001 - a failed poll must not end the stream for good
+            except Exception:  # a failed poll must not end the stream for good
                 log.exception("live stream poll failed; retrying")
 
     async def poll_once(self) -> None:

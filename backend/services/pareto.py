@@ -24,6 +24,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from storage import Store
+from storage.series import Series
 
 WIDTH, HEIGHT, MARGIN = 800.0, 500.0, 70.0
 """canvas size of the plot area and the room left for tick labels (view units)"""
@@ -48,7 +49,7 @@ class ParetoPoint:
         return self.method if self.alpha is None else f"{self.method} α={self.alpha:g}"
 
 
-def _by_step(series) -> dict[int, float]:  # noqa: ANN001 (storage.series.Series)
+def _by_step(series: Series) -> dict[int, float]:
     """step → value; a repeated step (as after a resume) keeps its last value."""
     return dict(zip(series.steps.tolist(), series.values.tolist(), strict=True))
 

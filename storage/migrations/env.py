@@ -1,7 +1,7 @@
 """Alembic environment: runs migrations on the connection storage.migrate hands in (or the URL)."""
 
 from alembic import context
-from sqlalchemy import pool
+from sqlalchemy import Connection, pool
 
 from storage.db import make_engine
 from storage.models import Base
@@ -19,12 +19,12 @@ def run_migrations_online() -> None:
     if url is None:
         raise SystemExit("no sqlalchemy.url to migrate; use storage.migrate.upgrade(url)")
     engine = make_engine(url)
-    engine.pool = pool.NullPool(engine.pool._creator)  # noqa: SLF001 - one-off connection
+    engine.pool = pool.NullPool(engine.pool._creator)  # a one-off connection: no pool
     with engine.begin() as conn:
         _run(conn)
 
 
-def _run(connection) -> None:  # noqa: ANN001
+def _run(connection: Connection) -> None:
     # render_as_batch: SQLite cannot ALTER most things; batch mode rebuilds the table instead
     context.configure(
         connection=connection,

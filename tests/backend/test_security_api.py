@@ -126,7 +126,7 @@ def _remote(settings: Settings, **overrides: object) -> TestClient:
                       client=("192.0.2.7", 50000))  # fmt: skip
 
 
-def _upload(c: TestClient, rid: int, name: str, **form: str):  # noqa: ANN202
+def _upload(c: TestClient, rid: int, name: str, **form: str):
     return c.post(f"/api/runs/{rid}/artifacts", files={"file": (name, b"\x80\x04pickle")},
                   data=form)  # fmt: skip
 

@@ -62,7 +62,7 @@ def _anycost_services(compose: dict[str, Any]) -> dict[str, dict[str, Any]]:
 def test_every_anycost_command_is_a_real_subcommand(compose: dict[str, Any]) -> None:
     services = _anycost_services(compose)
     assert set(services) == {"backend", "worker"}
-    subcommands = set(cli.build_parser()._subparsers._group_actions[0].choices)  # noqa: SLF001
+    subcommands = set(cli.build_parser()._subparsers._group_actions[0].choices)
     for name, svc in services.items():
         command = svc["command"]
         assert command[0] in subcommands, f"{name}: `anycost {command[0]}` does not exist"

@@ -17,7 +17,7 @@ def _series(client: TestClient, run_id: int, key: str) -> dict:
     return r.json()["series"].get(key, {"step": [], "value": []})
 
 
-def _sse(lines) -> list[tuple[str, dict]]:  # noqa: ANN001
+def _sse(lines) -> list[tuple[str, dict]]:
     """(event, data) pairs of a finite SSE stream."""
     out, event = [], None
     for line in lines:

@@ -23,12 +23,12 @@ ENV = {
 }
 
 
-def _steps(client, run_id: int) -> list[int]:  # noqa: ANN001
+def _steps(client, run_id: int) -> list[int]:
     r = client.get(f"/api/runs/{run_id}/metrics", params={"keys": "env/steps_per_s", "max_points": 100_000})  # fmt: skip
     return r.json()["series"]["env/steps_per_s"]["step"]
 
 
-def _last_checkpoint(client, run_id: int) -> int:  # noqa: ANN001
+def _last_checkpoint(client, run_id: int) -> int:
     r = client.get(f"/api/runs/{run_id}/artifacts", params={"kind": "checkpoint"})
     return max(a["step"] for a in r.json()["data"])
 

@@ -39,7 +39,7 @@ JOB = tiny(
 )  # fmt: skip
 
 
-def _kill_server_mid_job(server, job_id: int, at_step: int) -> int:  # noqa: ANN001
+def _kill_server_mid_job(server, job_id: int, at_step: int) -> int:
     """SIGKILL `server` once the job logged `at_step`; returns the step its trainer stopped at."""
     running = wait_step(server.client, job_id, at_step, timeout=120)
     server.process.send_signal(signal.SIGKILL)

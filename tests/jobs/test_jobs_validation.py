@@ -17,7 +17,7 @@ def api(make_client: Callable[..., TestClient]) -> TestClient:
     return make_client(executor="off")
 
 
-def _errors(r) -> dict[str, str]:  # noqa: ANN001
+def _errors(r) -> dict[str, str]:
     assert r.status_code == 422, r.text
     return {".".join(map(str, d["loc"])): d["msg"] for d in r.json()["detail"]}
 

@@ -71,7 +71,7 @@ def test_the_cli_says_one_line_and_exits_2() -> None:
     assert "range > 0, ≤ 10000000000" in " ".join(help_text.split())  # --steps
 
 
-def test_the_api_refuses_them_with_the_field_in_loc(tmp_path) -> None:  # noqa: ANN001
+def test_the_api_refuses_them_with_the_field_in_loc(tmp_path) -> None:
     settings = Settings(data_dir=tmp_path / "data", frontend_dist=tmp_path / "dist", executor="off")
 
     upgrade(settings.database_url)
