@@ -12,6 +12,8 @@ WORKDIR /src/frontend
 COPY frontend/package.json frontend/package-lock.json ./
 RUN npm ci --no-audit --no-fund --loglevel=error
 COPY frontend/ ./
+# the paper's numbers beside the user's runs (src/lib/paper.ts imports them at build time)
+COPY results/paper.json ../results/paper.json
 RUN npm run build
 
 FROM python:3.11-slim

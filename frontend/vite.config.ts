@@ -4,6 +4,11 @@ import { defineConfig } from "vitest/config";
 
 export default defineConfig({
   build: { outDir: "dist", emptyOutDir: true, chunkSizeWarningLimit: 200 },
-  server: { proxy: { "/api": "http://127.0.0.1:8000" } },
+  server: {
+    proxy: { "/api": "http://127.0.0.1:8000" },
+    // src/lib/paper.ts imports results/paper.json from outside this folder, and the dev server
+    // serves only what fs.allow names (paths relative to this folder)
+    fs: { allow: [".", "../results/paper.json"] },
+  },
   test: { include: ["src/**/*.test.ts"], environment: "node" },
 });

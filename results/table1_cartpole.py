@@ -23,15 +23,12 @@ import sys
 import time
 from pathlib import Path
 
+from paper import table1
 from runs import RunBook, RunSpec
 
 HERE = Path(__file__).resolve().parent
 METHODS = ("constrained", "unconstrained", "original")
-PAPER = {  # Table I of the paper, cartpole rows: (reward, penalty)
-    "constrained": {"full": (0.891, 0.302), "last_half": (0.998, 0.013)},
-    "unconstrained": {"full": (0.885, 1.918), "last_half": (1.000, 1.459)},
-    "original": {"full": (0.895, 0.733), "last_half": (0.998, 0.074)},
-}
+PAPER = table1("cartpole-swingup")  # method → window → (reward, penalty)
 PROTOCOLS = {"sampled": "the paper's protocol: sampled (executed) actions", "mean": "policy mean"}
 
 

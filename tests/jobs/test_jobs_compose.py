@@ -6,6 +6,7 @@ services the deployment needs are wired as documented."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -106,3 +107,18 @@ def test_dockerfile_defaults_to_cpu_torch_with_a_cuda_build_argument() -> None:
     assert "ARG TORCH_VARIANT=cpu" in text
     assert "download.pytorch.org/whl/${TORCH_VARIANT}" in text
     assert 'ENTRYPOINT ["anycost"]' in text
+
+
+def test_the_dashboard_stage_copies_what_the_frontend_imports_from_outside_it() -> None:
+    # The image build is the one place this would break, and Docker cannot run here.
+    stage = (REPO / "Dockerfile").read_text().split("FROM python")[0]
+    frontend = REPO / "frontend"
+    outside = set()
+    for source in (frontend / "src").rglob("*.ts"):
+        for spec in re.findall(r'from "(\.\.?/[^"]+)"', source.read_text()):
+            target = (source.parent / spec).resolve()
+            if not target.is_relative_to(frontend):
+                outside.add(target.relative_to(REPO).as_posix())
+    assert outside == {"results/paper.json"}
+    for path in outside:
+        assert f"COPY {path} ../{path}" in stage

@@ -34,3 +34,12 @@ def test_bad_out_name_and_method_are_one_line_errors(tmp_path):
         )  # fmt: skip
         assert proc.returncode == 2
         assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_paper_column_is_table_one_from_the_shared_file():
+    # results/paper.json is the dashboard's copy too; these are Table I's cartpole rows
+    assert table1_cartpole.PAPER == {
+        "constrained": {"full": (0.891, 0.302), "last_half": (0.998, 0.013)},
+        "unconstrained": {"full": (0.885, 1.918), "last_half": (1.000, 1.459)},
+        "original": {"full": (0.895, 0.733), "last_half": (0.998, 0.074)},
+    }
