@@ -93,7 +93,7 @@ class ArtifactFiles:
                             shutil.copyfileobj(g, f, length=1 << 20)
                     else:
                         shutil.copyfileobj(src, f, length=1 << 20)
-                os.chmod(tmp, 0o644)  # mkstemp's 0600: artifacts are as readable as before
+                os.chmod(tmp, 0o644)  # readable as any file open() writes (mkstemp's is 0600)
                 os.replace(tmp, dest)
             except BaseException:
                 with contextlib.suppress(OSError):

@@ -67,7 +67,8 @@ CPU_DEPARTURES: dict[str, str] = {
     "policy_lr": "3e-4 instead of Table IV's 1e-5: with one actor instead of 32 the run sees "
     "far fewer updates per wall-clock hour, and 1e-5 barely moves the policy in 300k steps",
     "actors": "1 instead of Table IV's 32/100 actors: the machine has 2 cores",
-    "epsilon_mean": "5e-2 on cartpole (probe notes: larger mean steps learn faster on one actor)",
+    "epsilon_mean": "5e-2 on cartpole: with one actor's few updates, larger steps of the policy "
+    "mean learn faster",
     "num_samples": "10 on cartpole instead of Acme's 20 (the paper gives no number): the target "
     "critic on the sampled actions is the bulk of an update, and 10 samples ran 1.2x more updates "
     "per second here with an equal learning curve to 60k steps (one seed, README)",
@@ -184,7 +185,8 @@ class TrainConfig(BaseModel):
     init_std: float = Field(0.5, gt=0, le=10)
     """initial policy standard deviation (in units of half the action range)"""
     max_std: float = Field(1.0, gt=0, le=10)
-    """cap on the policy standard deviation (probe notes: σ grows without one)"""
+    """cap on the policy standard deviation: actions are clipped at ±1, so every sample past the
+    bound scores alike and the M-step's weighted fit would widen σ without end"""
 
     # --- optimisation (Table IV) ---------------------------------------------------------
     gamma: float = Field(0.99, gt=0, lt=1)

@@ -20,9 +20,9 @@ stays below its bound, and so how long it takes to hold the KL again: from 1e-2 
 ln(100)/(10·dual_lr) = 46 updates at dual_lr 1e-2 (the step's clip at 10). The cap keeps α·KL
 finite: log α would otherwise grow without end while a KL stays above its bound."""
 
-# Initial values, in log space: η ≈ 1 (both E-steps), α_μ ≈ 1, α_Σ ≈ e^2.3 ≈ 10. The probe notes
-# (shared/notes/mpo-probe.md) found Acme's α ≈ e^10 kept the policy mean still for the first ~20k
-# updates (KL ≈ 0); these starting values fixed that.
+# Initial values, in log space: η ≈ 1 (both E-steps), α_μ ≈ 1, α_Σ ≈ e^2.3 ≈ 10. Acme's α ≈ e^10
+# holds the policy mean still (KL ≈ 0) for the first ~20k updates on cartpole, a large part of a
+# CPU run; from α ≈ 1 the mean moves from the first updates.
 LOG_TEMPERATURE_INIT = 0.0
 LOG_ALPHA_MEAN_INIT = 0.0
 LOG_ALPHA_COV_INIT = 2.3

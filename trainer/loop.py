@@ -233,7 +233,7 @@ class Trainer:
 
         Learner metrics cost dozens of small tensor ops and host reads per update, so they are
         computed on every METRICS_EVERY-th update (and on the first of each log interval): the
-        logged value is their mean over the interval, as before, from a sample of its updates.
+        logged value is their mean over the interval, estimated from a sample of its updates.
         """
         owed = self._owed_updates()
         with self._timed("learn"):

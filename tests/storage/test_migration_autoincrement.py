@@ -39,7 +39,7 @@ def test_upgrade_from_0003_keeps_every_row_and_ids_are_never_reused(tmp_path: Pa
             assert conn.execute(select(models.Job.run_id)).scalar_one() == runs[2]
             assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
         art = store.list_artifacts(runs[2])[0].id
-        store.delete_run(runs[2])  # the newest run: SQLite used to hand its id out again
+        store.delete_run(runs[2])  # the newest run: without AUTOINCREMENT SQLite reuses its id
         new = store.create_run().id
         assert new > runs[2]
         assert store.save_artifact(new, b"x", "a.bin", "file").id > art

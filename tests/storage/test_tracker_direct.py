@@ -188,9 +188,9 @@ def test_process_exit_flushes_without_close(uri: str, tmp_path: Path) -> None:
 
 
 def test_close_does_not_wait_out_the_flush_interval(uri: str, tmp_path: Path) -> None:
-    """close() after everything is stored must return at once. The sender thread used to miss
-    close()'s wake-up when it was between a send and its next wait (a lost notify), and then
-    slept a whole flush interval before noticing: every trainer exit paid up to that long."""
+    """close() after everything is stored must return at once. A sender thread between a send and
+    its next wait can miss close()'s wake-up (a lost notify) and sleep a whole flush interval
+    before noticing: every trainer exit would pay up to that long."""
     import time
 
     (tmp_path / "spill").mkdir()  # replay checks run between sends, widening the window

@@ -1,8 +1,8 @@
-"""Configs that used to validate but were absurd are refused by TrainConfig, the CLI and the API.
+"""Configs of the right types that cannot work are refused by TrainConfig, the CLI and the API.
 
 Every numeric field has a documented range (Field bounds: in the JSON schema the launch form
 reads, and in `anycost train --help`); non-finite numbers are refused instead of being stored as
-null (a stored fixed-penalty job then failed its own validation).
+null (a stored job holding one would fail its own validation).
 """
 
 from __future__ import annotations
