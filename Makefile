@@ -24,7 +24,7 @@ frontend:
 	fi
 
 # The frontend's checks (tsc --noEmit, prettier --check) need its node_modules: npm ci if missing.
-lint:
+lint: setup
 	$(UV) run ruff check .
 	$(UV) run ruff format --check .
 	$(UV) run mypy
