@@ -1,8 +1,8 @@
-"""Configs that used to validate but were absurd are refused by TrainConfig, the CLI and the API.
+"""Configs of the right types that cannot work are refused by TrainConfig, the CLI and the API.
 
 Every numeric field has a documented range (Field bounds: in the JSON schema the launch form
 reads, and in `anycost train --help`); non-finite numbers are refused instead of being stored as
-null (a stored fixed-penalty job then failed its own validation).
+null (a stored job holding one would fail its own validation).
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def test_the_cli_says_one_line_and_exits_2() -> None:
     assert "range > 0, ≤ 10000000000" in " ".join(help_text.split())  # --steps
 
 
-def test_the_api_refuses_them_with_the_field_in_loc(tmp_path) -> None:  # noqa: ANN001
+def test_the_api_refuses_them_with_the_field_in_loc(tmp_path) -> None:
     settings = Settings(data_dir=tmp_path / "data", frontend_dist=tmp_path / "dist", executor="off")
 
     upgrade(settings.database_url)
