@@ -74,7 +74,7 @@ def load_rollout(path: str | Path, control_timestep: float | None = None) -> Rol
     try:
         with np.load(path, allow_pickle=False) as f:
             arrays = {k: f[k] for k in f.files}
-    except Exception as e:  # noqa: BLE001 - not an npz at all
+    except Exception as e:
         raise RolloutError(f"rollout {path} is not an .npz file: {e}") from None
     if "qpos" not in arrays or arrays["qpos"].ndim != 2 or len(arrays["qpos"]) == 0:
         raise RolloutError(f"rollout {path}: needs a non-empty 2-D array 'qpos'")
