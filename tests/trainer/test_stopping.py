@@ -20,7 +20,9 @@ from test_smoke import FAST
 from backend.jobs.command import config_args
 
 REPO = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.timeout(120)
+# A guard against a hang, not a speed check: each test starts two or three trainers (≈5 s of imports
+# each), which took over 120 s on a loaded 2-core machine.
+pytestmark = pytest.mark.timeout(300)
 
 
 def _trainer(data: Path, *extra: str, **config: Any) -> subprocess.Popen:
