@@ -25,7 +25,7 @@ gets depends on the machine), and every failure is printed with the curl line(s)
     ANYCOST_TEST_POSTGRES_URL=postgresql://postgres@127.0.0.1:5432/test \\
         uv run python bench/fuzz.py --minutes 10 --database postgresql --token
 
-tests/backend/test_fuzz_api.py runs the same harness for about a minute per database.
+tests/backend/api/test_fuzz_api.py runs the same harness for about a minute per database.
 The last line printed is one JSON object with the counts.
 """
 

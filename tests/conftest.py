@@ -214,6 +214,14 @@ def start_server(tmp_path: Path) -> Iterator[Callable[..., ServerProcess]]:
         server.stop()
 
 
+@pytest.fixture
+def live_server(tmp_path: Path) -> Iterator[ServerProcess]:
+    """A fresh `anycost serve` subprocess over its own tmp data dir, on a free port."""
+    server = ServerProcess.start(tmp_path / "data", timeout=30)
+    yield server
+    server.stop()
+
+
 # ---- headless Chromium, one per session ---------------------------------------------------------
 
 

@@ -1,5 +1,6 @@
 """Fixtures for the backend tests: a migrated SQLite store in a tmp dir per test, an in-process
-client, factories for runs, and a real `anycost serve` subprocess on a free loopback port."""
+client, factories for runs, and one real `anycost serve` per module (`live_server`, one per test, is
+in tests/conftest.py: the tracker's tests in tests/storage use it too)."""
 
 from __future__ import annotations
 
@@ -45,14 +46,6 @@ def make_run(client: TestClient) -> Callable[..., dict[str, Any]]:
         return r.json()
 
     return make
-
-
-@pytest.fixture
-def live_server(tmp_path: Path) -> Iterator[ServerProcess]:
-    """A fresh `anycost serve` subprocess over its own tmp data dir, on a free port."""
-    server = ServerProcess.start(tmp_path / "data", timeout=30)
-    yield server
-    server.stop()
 
 
 @pytest.fixture(scope="module")

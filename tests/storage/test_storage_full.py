@@ -13,7 +13,7 @@ from pathlib import Path
 
 import psycopg.errors
 import pytest
-from fsfaults import small_disk
+from support.fsfaults import small_disk
 
 from storage import Store
 from storage.errors import storage_full_reason

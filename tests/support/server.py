@@ -25,8 +25,8 @@ from typing import Any
 import httpx
 
 from storage.protocol import CLIENT_HEADER
+from support.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 # A developer's own database or token in the environment must not leak into a throwaway server:
 # it would write to their database, or answer 401 to the unauthenticated test clients.
 CLEARED_ENV = ("ANYCOST_DATABASE_URL", "ANYCOST_API_TOKEN")

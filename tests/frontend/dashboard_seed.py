@@ -2,7 +2,7 @@
 
 Deterministic curves: each run's eval reward and penalty approach a final value that depends on
 its method and seed, so tests can compute what every view must show from what was stored.
-Run by hand to fill a dev server: `uv run python tests/dashboard/dashboard_seed.py http://127.0.0.1:8000`.
+Run by hand to fill a dev server: `uv run python tests/frontend/dashboard_seed.py http://127.0.0.1:8000`.
 """
 
 from __future__ import annotations

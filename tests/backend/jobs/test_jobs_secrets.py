@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from jobhelpers import long_job, wait_state, wait_step
 from sqlalchemy.engine import make_url
+from support.jobs import long_job, wait_state, wait_step
 
 
 def test_a_jobs_trainer_gets_the_database_url_by_environment(

@@ -4,6 +4,8 @@ name no other test folder uses."""
 
 from __future__ import annotations
 
+from support.paths import REPO
+
 import contextlib
 import shutil
 import subprocess
@@ -16,7 +18,6 @@ import pytest
 from dashboard_seed import SeededRun
 from support.server import ServerProcess
 
-REPO = Path(__file__).resolve().parents[2]
 DIST = REPO / "frontend" / "dist"
 ARTIFACTS = REPO / "test-artifacts"
 from chromium import CHROMIUM, CHROMIUM_ARGS  # noqa: E402, F401

@@ -9,7 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from jobhelpers import REPO, tiny, wait_for
+from support.jobs import tiny, wait_for
+from support.paths import REPO
 from support.server import ServerProcess
 
 from backend.jobs.command import config_args

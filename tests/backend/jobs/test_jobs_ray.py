@@ -17,8 +17,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from jobhelpers import RAY_NETNS_ENV as INNER
-from jobhelpers import REPO
+from support.jobs import RAY_NETNS_ENV as INNER
+from support.paths import REPO
 
 
 @pytest.mark.timeout(480)

@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import pytest
 from fastapi.testclient import TestClient
-from jobhelpers import tiny
+from support.jobs import tiny
 
 
 @pytest.fixture

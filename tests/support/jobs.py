@@ -15,7 +15,6 @@ from fastapi.testclient import TestClient
 from backend.settings import Settings
 from storage import migrate
 
-REPO = Path(__file__).resolve().parents[2]
 RAY_NETNS_ENV = "ANYCOST_RAY_TEST_INSIDE_NETNS"
 """set (by test_jobs_ray.py) inside the loopback-only namespace that ray_inside_netns.py runs in"""
 

@@ -1,6 +1,6 @@
 """Status codes and leftovers under faults: a full or read-only disk, deleting runs, a crashing route.
 
-The disk is a real tmpfs of a few MiB (tests/fsfaults.py), filled with a filler file or remounted
+The disk is a real tmpfs of a few MiB (tests/support/fsfaults.py), filled with a filler file or remounted
 read-only; SQLite's database lives on it too, PostgreSQL's on its own server.
 """
 
@@ -15,8 +15,8 @@ import httpx
 import pytest
 import uvicorn
 from fastapi.testclient import TestClient
-from fsfaults import SmallDisk, small_disk
 from sqlalchemy import update
+from support.fsfaults import SmallDisk, small_disk
 from support.server import free_port
 
 from backend.main import create_app

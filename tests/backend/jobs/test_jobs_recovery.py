@@ -10,7 +10,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
-from jobhelpers import job_of, long_job, wait_for, wait_state, wait_step
+from support.jobs import job_of, long_job, wait_for, wait_state, wait_step
 from support.server import ServerProcess
 
 from backend.jobs.local import pid_alive

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from datetime import datetime
 
 from fastapi.testclient import TestClient
-from jobhelpers import job_of, long_job, tiny, wait_for, wait_state, wait_step
+from support.jobs import job_of, long_job, tiny, wait_for, wait_state, wait_step
 
 
 def _series(client: TestClient, run_id: int, key: str) -> dict:

@@ -8,7 +8,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from jobhelpers import tiny
+from support.jobs import tiny
 
 from storage import Conflict, Store
 from storage.jobs import JobQueue

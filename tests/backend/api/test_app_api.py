@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 from fastapi.testclient import TestClient
+from support.paths import REPO
 from support.server import local_client
 
 from backend.main import create_app
 from backend.settings import Settings
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def test_health_names_the_database(client: TestClient, settings: Settings) -> None:

@@ -17,8 +17,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
-BENCH = Path(__file__).resolve().parents[2] / "bench"
+BENCH = REPO / "bench"
 sys.path.insert(0, str(BENCH))
 
 import fuzz  # noqa: E402  (bench/fuzz.py: the harness the bench script runs too)

@@ -1,6 +1,6 @@
 """The tracking client over HTTP against a real `anycost serve`: values arrive as logged, and
 batches that could not be sent before close() are kept in the spill file and sent by the next
-tracker of the same run. (The plain round trip is in tests/backend/test_tracker_http_api.py.)"""
+tracker of the same run. (The plain round trip is in tests/storage/test_tracker_http_api.py.)"""
 
 from __future__ import annotations
 

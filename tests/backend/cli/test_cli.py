@@ -9,8 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
+from support.paths import REPO
 
 
 def anycost(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:

@@ -1,5 +1,6 @@
 """The tracking client over HTTP against a real server: the contract between storage.tracker
-and the API (runs, params, metrics, events, artifacts, status) holds end to end."""
+and the API (runs, params, metrics, events, artifacts, status) holds end to end. (That the app
+serves every path of storage/protocol.py is checked in tests/backend/api/test_protocol_api.py.)"""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ from typing import Any
 import httpx
 import orjson
 
-from storage import protocol
 from storage.tracker import Tracker
 
 
@@ -84,15 +84,3 @@ def test_rewind_route_refuses_bad_input(live_server: Any) -> None:
         assert r.json()["detail"][0]["loc"][-1] == "after_step"
     r = httpx.post(f"{url}/api/runs/{rid + 1000}/metrics/rewind", json={"after_step": 0})
     assert r.status_code == 404
-
-
-def test_every_path_of_the_tracker_protocol_is_served(client: Any) -> None:
-    # storage/protocol.py is what the HTTP sink calls: a route moved without it breaks trainers
-    served = set(client.app.openapi()["paths"])
-    templates = [
-        v for k, v in vars(protocol).items()
-        if k.isupper() and k != "API_PREFIX" and str(v).startswith("/")
-    ]  # fmt: skip
-    assert len(templates) >= 8
-    for template in templates:
-        assert protocol.API_PREFIX + template.replace(":path}", "}") in served, template

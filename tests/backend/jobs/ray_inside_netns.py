@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from jobhelpers import RAY_NETNS_ENV as INNER
-from jobhelpers import job_of, long_job, tiny, wait_for, wait_state, wait_step
+from support.jobs import RAY_NETNS_ENV as INNER
+from support.jobs import job_of, long_job, tiny, wait_for, wait_state, wait_step
 
 DASHBOARD_PORT = 8266
 GCS_PORT = 6380  # below Ray's worker port range (10002–19999)

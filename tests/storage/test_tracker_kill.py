@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.paths import REPO
 
 from storage import Store
 
 pytestmark = pytest.mark.timeout(240)
 
-REPO = Path(__file__).resolve().parents[1]
 STEPS = 50_000
 KEYS = ("train/loss", "eval/reward")  # 2 keys x 50,000 steps = 100,000 points
 

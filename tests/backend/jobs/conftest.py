@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from jobhelpers import job_settings
+from support.jobs import job_settings
 from support.server import local_client
 
 from backend.main import create_app

@@ -11,7 +11,7 @@ import socket
 from pathlib import Path
 
 import pytest
-from jobhelpers import tiny, wait_for, wait_state, wait_step
+from support.jobs import tiny, wait_for, wait_state, wait_step
 from support.server import ServerProcess
 
 from backend.jobs.command import TrainerTarget
