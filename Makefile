@@ -3,7 +3,7 @@
 UV := $(shell command -v uv 2>/dev/null || echo "python3 -m uv")
 NPM ?= npm
 
-.PHONY: run test setup frontend lint format bench clean
+.PHONY: run test test-fast setup frontend lint format bench clean
 
 run: setup frontend
 	$(UV) run anycost serve
@@ -13,6 +13,13 @@ run: setup frontend
 test: setup frontend
 	$(UV) run pytest -n auto
 	@if [ -f frontend/package.json ]; then cd frontend && $(NPM) test --silent; fi
+
+# The edit–test loop: everything but the tests marked `slow` (those that start a trainer, a server,
+# a viewer, Ray or Chromium), and Vitest where the dashboard's packages are installed. No
+# dashboard build: no test left in this tier opens it.
+test-fast: setup
+	$(UV) run pytest -n auto -m "not slow"
+	@if [ -d frontend/node_modules ]; then cd frontend && $(NPM) test --silent; fi
 
 setup:
 	@command -v uv >/dev/null 2>&1 || python3 -m uv --version >/dev/null 2>&1 || python3 -m pip install --quiet uv

@@ -89,6 +89,7 @@ def test_steps_to_800_is_the_first_evaluation_at_or_above_it():
     assert sample_efficiency.steps_to(curve[:1]) == (None, None)
 
 
+@pytest.mark.slow  # the bench trains in a process of its own
 def test_tiny_run_ends_with_the_json_line():
     proc = subprocess.run(
         [sys.executable, SCRIPT, "--steps", "1500", "--eval-every", "500", "--no-sac"],
@@ -128,6 +129,7 @@ def test_bad_arguments_are_one_line_and_exit_2(args, needle):
     assert proc.stdout == ""
 
 
+@pytest.mark.slow  # SB3's SAC trains in a process of its own
 @pytest.mark.skipif(not SB3_PYTHON.exists(), reason="SB3 venv not installed (the bench does it)")
 def test_sac_peer_reports_curve_points_after_go_and_exits_when_the_bench_goes():
     cmd = [str(SB3_PYTHON), str(BENCH / "sac_dmc.py"), "--eval-every", "500"]

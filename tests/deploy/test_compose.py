@@ -72,6 +72,7 @@ def test_every_anycost_command_is_a_real_subcommand(compose: dict[str, Any]) -> 
             pytest.fail(f"{name}: `anycost {' '.join(command)}` does not parse (exit {e.code})")
 
 
+@pytest.mark.slow  # Ray's own command line
 def test_ray_services_run_real_ray_start_options(compose: dict[str, Any]) -> None:
     ray_help = subprocess.run(
         [sys.executable, "-m", "ray.scripts.scripts", "start", "--help"],

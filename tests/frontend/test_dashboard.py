@@ -11,7 +11,8 @@ from typing import Any
 import pytest
 from dashhelpers import Dashboard
 
-pytestmark = pytest.mark.timeout(120)
+# slow: a real `anycost serve` and Chromium
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 
 def api_runs(d: Dashboard, **params: Any) -> list[dict[str, Any]]:

@@ -15,7 +15,8 @@ import pytest
 from dashhelpers import serve
 from support.server import CLIENT_HEADERS
 
-pytestmark = pytest.mark.timeout(120)
+# slow: a real `anycost serve`, its trainers and Chromium
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 # tests/trainer/test_smoke.py's flags that make a 300-step run take seconds (small networks).
 TINY = {

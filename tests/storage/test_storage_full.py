@@ -36,6 +36,7 @@ def test_full_and_read_only_errors_are_recognised(tmp_path: Path) -> None:
     assert storage_full_reason(psycopg.errors.AdminShutdown("terminating")) is None
 
 
+@pytest.mark.slow  # a real `anycost serve`
 def test_the_tracker_spills_on_507_warns_once_and_sends_later(
     start_server, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -14,7 +14,8 @@ import pytest
 from storage import Store
 from storage.tracker import Tracker
 
-pytestmark = pytest.mark.timeout(120)
+# slow: a real `anycost serve` per test
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 
 def test_non_finite_values_survive_http(start_server, tmp_path: Path) -> None:

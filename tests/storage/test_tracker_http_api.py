@@ -9,8 +9,11 @@ from typing import Any
 
 import httpx
 import orjson
+import pytest
 
 from storage.tracker import Tracker
+
+pytestmark = pytest.mark.slow  # a real `anycost serve` per test
 
 
 def test_tracker_round_trip_over_http(live_server: Any, tmp_path: Path) -> None:

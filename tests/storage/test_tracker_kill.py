@@ -20,7 +20,10 @@ from support.paths import REPO
 
 from storage import Store
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(240),
+]  # slow: a real `anycost serve`, killed and started again
 
 STEPS = 50_000
 KEYS = ("train/loss", "eval/reward")  # 2 keys x 50,000 steps = 100,000 points

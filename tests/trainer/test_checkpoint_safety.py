@@ -62,6 +62,7 @@ def test_the_trainers_own_checkpoint_loads_as_plain_data(tmp_path):
     assert {"policy", "critic", "policy_opt", "duals"} <= state["learner"].keys()
 
 
+@pytest.mark.slow  # a `python -m trainer` process
 def test_resume_from_a_planted_checkpoint_exits_2_naming_it(tmp_path):
     marker = tmp_path / "payload-ran"
     cfg = TrainConfig(**TINY)

@@ -57,6 +57,7 @@ def test_absurd_values_are_refused_naming_the_field(field: str, value: object) -
     assert e.value.errors()[0]["loc"][:1] == (field,)
 
 
+@pytest.mark.slow  # `python -m trainer` processes
 def test_the_cli_says_one_line_and_exits_2() -> None:
     for args in (["--steps", str(10**30)], ["--updates-per-step", "-1"], ["--gamma", "nan"]):
         proc = subprocess.run(

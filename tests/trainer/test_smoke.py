@@ -101,6 +101,7 @@ def test_resume_continues_the_step_count(tmp_path):
     ckpts.close()
 
 
+@pytest.mark.slow  # two actor processes
 def test_two_actor_processes_fill_the_replay(tmp_path):
     _, status, trainer, _ = _train(tmp_path, actors=2, steps=400, learning_starts=200)
     assert status == "succeeded"
@@ -108,6 +109,7 @@ def test_two_actor_processes_fill_the_replay(tmp_path):
     assert len(trainer.replay) >= 400 and trainer.learner.updates > 0
 
 
+@pytest.mark.slow  # `python -m trainer` processes
 def test_cli_rejects_bad_arguments_with_one_line():
     bad = (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"], ["--compile", "x"])
     for argv in bad:
@@ -119,6 +121,7 @@ def test_cli_rejects_bad_arguments_with_one_line():
         assert len(lines) == 1 and lines[0].startswith("error: --"), proc.stderr
 
 
+@pytest.mark.slow  # a `python -m trainer` process
 def test_compile_on_without_a_cpp_compiler_is_a_one_line_error(tmp_path):
     # PATH without any compiler: torch.compile's CPU backend could not build its kernels.
     env = {**os.environ, "PATH": str(tmp_path)}

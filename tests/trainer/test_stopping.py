@@ -20,7 +20,10 @@ from test_smoke import FAST
 from backend.jobs.command import config_args
 
 REPO = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(120),
+]  # slow: real `python -m trainer` processes
 
 
 def _trainer(data: Path, *extra: str, **config: Any) -> subprocess.Popen:

@@ -102,6 +102,7 @@ def test_with_auth_writes_reads_stay_open(guarded) -> None:
         assert c.get(path).status_code == 200, path
 
 
+@pytest.mark.slow  # a real `anycost serve`
 def test_live_stream_needs_the_token_with_auth_all(tmp_path) -> None:
     """SSE goes through the same check (a real server: the stream never ends by itself)."""
     server = ServerProcess.start(tmp_path / "data", env={"ANYCOST_API_TOKEN": TOKEN}, timeout=30)

@@ -11,6 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import pytest
+
+pytestmark = pytest.mark.slow  # a real `anycost serve` and 8 writer processes
 
 WORKERS = 8
 BATCHES = 20

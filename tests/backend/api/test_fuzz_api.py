@@ -24,6 +24,8 @@ sys.path.insert(0, str(BENCH))
 
 import fuzz  # noqa: E402  (bench/fuzz.py: the harness the bench script runs too)
 
+pytestmark = pytest.mark.slow  # a real `anycost serve` per case
+
 # Seconds of fuzzing per case: about a minute per database in all, less with the token (the
 # token only adds the auth check; the input handling is the same code).
 OPEN_S, TOKEN_S = 45, 15

@@ -105,6 +105,7 @@ def test_writes_from_another_origin_are_refused(bare: TestClient, settings: Sett
     assert bare.get("/api/runs", headers={"Origin": "http://evil.example"}).status_code == 200
 
 
+@pytest.mark.slow  # a real `anycost serve`
 def test_a_real_server_answers_loopback_names_only(live_server: ServerProcess) -> None:
     port = live_server.port
     for host in (f"127.0.0.1:{port}", f"localhost:{port}"):

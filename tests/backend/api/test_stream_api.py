@@ -13,6 +13,8 @@ import pytest
 
 from storage import Store
 
+pytestmark = pytest.mark.slow  # a real `anycost serve` for the module
+
 
 @pytest.fixture
 def server(module_server: Any) -> Any:

@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 from support.paths import REPO
 
+pytestmark = pytest.mark.slow  # every test runs the `anycost` command in a process of its own
+
 
 def anycost(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(

@@ -9,11 +9,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from support.jobs import tiny, wait_for
 from support.paths import REPO
 from support.server import ServerProcess
 
 from backend.jobs.command import config_args
+
+pytestmark = pytest.mark.slow  # `anycost serve`, `anycost worker` and their trainers
 
 
 def anycost(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:

@@ -8,8 +8,11 @@ import time
 from collections.abc import Callable
 from datetime import datetime
 
+import pytest
 from fastapi.testclient import TestClient
 from support.jobs import job_of, long_job, tiny, wait_for, wait_state, wait_step
+
+pytestmark = pytest.mark.slow  # the scheduler starts real trainer processes
 
 
 def _series(client: TestClient, run_id: int, key: str) -> dict:

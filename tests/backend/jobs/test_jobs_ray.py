@@ -20,6 +20,8 @@ import pytest
 from support.jobs import RAY_NETNS_ENV as INNER
 from support.paths import REPO
 
+pytestmark = pytest.mark.slow  # a Ray head, a backend and trainers
+
 
 @pytest.mark.timeout(480)
 def test_ray_executor(tmp_path: Path) -> None:

@@ -10,10 +10,13 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
+import pytest
 from support.jobs import job_of, long_job, wait_for, wait_state, wait_step
 from support.server import ServerProcess
 
 from backend.jobs.local import pid_alive
+
+pytestmark = pytest.mark.slow  # `anycost serve` and its trainer processes
 
 ENV = {
     "ANYCOST_MAX_JOBS": "2",

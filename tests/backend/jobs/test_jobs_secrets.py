@@ -5,8 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import pytest
 from sqlalchemy.engine import make_url
 from support.jobs import long_job, wait_state, wait_step
+
+pytestmark = pytest.mark.slow  # the scheduler starts a real trainer process
 
 
 def test_a_jobs_trainer_gets_the_database_url_by_environment(

@@ -20,7 +20,10 @@ from backend.jobs.recovery import Recovery, WorkerId
 from storage import Store, migrate
 from storage.jobs import JobQueue
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(240),
+]  # slow: `anycost serve` and its trainer processes
 
 ENV = {
     "ANYCOST_MAX_JOBS": "1",
