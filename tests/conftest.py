@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 from sqlalchemy.engine import make_url
+from support.databases import copy_sqlite
 from support.server import ServerProcess
 
 from storage import Store
@@ -114,13 +115,21 @@ def _truncate(url: str) -> None:
             conn.execute(f"TRUNCATE {', '.join(tables)} RESTART IDENTITY CASCADE")
 
 
+@pytest.fixture(scope="session")
+def migrated_sqlite(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One SQLite file migrated to the current schema, for `db_url` to copy: a copy takes a
+    millisecond where running every migration takes a fifth of a second, and some 180 tests ask
+    for a fresh database. (tests/storage/test_migrations.py runs the migrations themselves.)"""
+    path = tmp_path_factory.mktemp("schema") / "anycost.db"
+    upgrade(f"sqlite:///{path}")
+    return path
+
+
 @pytest.fixture(params=["sqlite", "postgresql"])
 def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
     """A migrated, empty database: a fresh SQLite file, or the session's PostgreSQL database."""
     if request.param == "sqlite":
-        url = f"sqlite:///{tmp_path / 'anycost.db'}"
-        upgrade(url)
-        return url
+        return copy_sqlite(request.getfixturevalue("migrated_sqlite"), tmp_path / "anycost.db")
     url = request.getfixturevalue("pg_url")
     _truncate(url)
     return url

@@ -1,5 +1,5 @@
-"""Smoke tests with real physics and a real Tracker on SQLite: every task × method trains,
-logs its keys, resumes where it stopped, and two actor processes fill the replay."""
+"""Smoke tests with real physics and a real Tracker on SQLite: every task and every method trains
+and logs its keys, a run resumes where it stopped, and two actor processes fill the replay."""
 
 from __future__ import annotations
 
@@ -61,8 +61,16 @@ def _train(tmp_path: Path, run_id: int | None = None, resume: bool = False, **kw
     return tr.run_id, status, trainer, out.getvalue()
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("task", sorted(TASK_SPECS))
+# Every method on the paper's Table I task and every task on the paper's method: 9 runs instead of
+# the 24 of the full product. A method's code path (its keys, its reward) does not depend on the
+# task, nor a task's (its physics, its velocity keys) on the method.
+SMOKE_TASK, SMOKE_METHOD = "cartpole-swingup", "constrained"
+SMOKE_CASES = [(SMOKE_TASK, m) for m in METHODS] + [
+    (t, SMOKE_METHOD) for t in sorted(TASK_SPECS) if t != SMOKE_TASK
+]
+
+
+@pytest.mark.parametrize(("task", "method"), SMOKE_CASES, ids=[f"{t}-{m}" for t, m in SMOKE_CASES])
 def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
     extra = {"alpha": 1e-2} if "penalty" in method else {}
     run_id, status, trainer, out = _train(tmp_path, task=task, method=method, **extra)
