@@ -13,7 +13,7 @@ from pathlib import Path
 
 import psycopg.errors
 import pytest
-from fsfaults import small_disk
+from support.fsfaults import small_disk
 
 from storage import Store
 from storage.errors import storage_full_reason
@@ -36,6 +36,7 @@ def test_full_and_read_only_errors_are_recognised(tmp_path: Path) -> None:
     assert storage_full_reason(psycopg.errors.AdminShutdown("terminating")) is None
 
 
+@pytest.mark.slow  # a real `anycost serve`
 def test_the_tracker_spills_on_507_warns_once_and_sends_later(
     start_server, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:

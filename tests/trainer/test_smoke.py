@@ -1,5 +1,5 @@
-"""Smoke tests with real physics and a real Tracker on SQLite: every task × method trains,
-logs its keys, resumes where it stopped, and two actor processes fill the replay."""
+"""Smoke tests with real physics and a real Tracker on SQLite: every task and every method trains
+and logs its keys, a run resumes where it stopped, and two actor processes fill the replay."""
 
 from __future__ import annotations
 
@@ -61,8 +61,16 @@ def _train(tmp_path: Path, run_id: int | None = None, resume: bool = False, **kw
     return tr.run_id, status, trainer, out.getvalue()
 
 
-@pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("task", sorted(TASK_SPECS))
+# Every method on the paper's Table I task and every task on the paper's method: 9 runs instead of
+# the 24 of the full product. A method's code path (its keys, its reward) does not depend on the
+# task, nor a task's (its physics, its velocity keys) on the method.
+SMOKE_TASK, SMOKE_METHOD = "cartpole-swingup", "constrained"
+SMOKE_CASES = [(SMOKE_TASK, m) for m in METHODS] + [
+    (t, SMOKE_METHOD) for t in sorted(TASK_SPECS) if t != SMOKE_TASK
+]
+
+
+@pytest.mark.parametrize(("task", "method"), SMOKE_CASES, ids=[f"{t}-{m}" for t, m in SMOKE_CASES])
 def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
     extra = {"alpha": 1e-2} if "penalty" in method else {}
     run_id, status, trainer, out = _train(tmp_path, task=task, method=method, **extra)
@@ -101,6 +109,7 @@ def test_resume_continues_the_step_count(tmp_path):
     ckpts.close()
 
 
+@pytest.mark.slow  # two actor processes
 def test_two_actor_processes_fill_the_replay(tmp_path):
     _, status, trainer, _ = _train(tmp_path, actors=2, steps=400, learning_starts=200)
     assert status == "succeeded"
@@ -108,6 +117,7 @@ def test_two_actor_processes_fill_the_replay(tmp_path):
     assert len(trainer.replay) >= 400 and trainer.learner.updates > 0
 
 
+@pytest.mark.slow  # `python -m trainer` processes
 def test_cli_rejects_bad_arguments_with_one_line():
     bad = (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"], ["--compile", "x"])
     for argv in bad:
@@ -119,6 +129,7 @@ def test_cli_rejects_bad_arguments_with_one_line():
         assert len(lines) == 1 and lines[0].startswith("error: --"), proc.stderr
 
 
+@pytest.mark.slow  # a `python -m trainer` process
 def test_compile_on_without_a_cpp_compiler_is_a_one_line_error(tmp_path):
     # PATH without any compiler: torch.compile's CPU backend could not build its kernels.
     env = {**os.environ, "PATH": str(tmp_path)}

@@ -20,9 +20,10 @@ from test_smoke import FAST
 from backend.jobs.command import config_args
 
 REPO = Path(__file__).resolve().parents[2]
-# A guard against a hang, not a speed check: each test starts two or three trainers (≈5 s of imports
-# each), which took over 120 s on a loaded 2-core machine.
-pytestmark = pytest.mark.timeout(300)
+# slow: real `python -m trainer` processes. The timeout guards against a hang, not speed: each
+# test starts two or three trainers (≈5 s of imports each), which took over 120 s on a loaded
+# 2-core machine.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 def _trainer(data: Path, *extra: str, **config: Any) -> subprocess.Popen:
