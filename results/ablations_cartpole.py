@@ -66,6 +66,11 @@ READINGS: list[str] = [
     "more slowly (0.43 at 70k) with a larger σ upright (0.239). ε_μ = 1e-2 kept the M-step's mean "
     "KL inside its bound (max 0.009) but learned more slowly (0.61) with a Q_r bias of +17.9 "
     "upright.",
+    "Exact immediate cost (hypothesis 3's strongest form), stopped at 50k of 70k for want of "
+    "session time (its 31 min of wall time include sharing the machine with a test run): 0.369 "
+    "at 50k against the baseline's 0.76, sampled penalty 5.7 against 2.3, σ upright 0.235, λ' at "
+    "its upper clamp in 94 % of the batch, Q_r bias +20.5 upright. A sharper cost in a did not "
+    "make σ shrink by 50k; the bound was not yet met, so λ' weighed the cost at ≈ 1e-3.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
