@@ -80,7 +80,7 @@ class RunBook:
         running: dict[str, subprocess.Popen] = {}
         stopping = False
 
-        def stop(*_):  # noqa: ANN002
+        def stop(*_):
             nonlocal stopping
             stopping = True
             for p in running.values():

@@ -18,7 +18,7 @@ from backend.settings import Settings
 pytestmark = pytest.mark.timeout(240)
 
 
-def _api(db_url: str, data_dir: Path, tmp_path: Path):  # noqa: ANN202
+def _api(db_url: str, data_dir: Path, tmp_path: Path):
     settings = Settings(
         database_url=db_url, data_dir=data_dir, frontend_dist=tmp_path / "dist",
         executor="off", max_viewers=1, api_token=None,
@@ -76,7 +76,7 @@ def test_a_viewer_gets_the_database_url_by_environment(
         assert api.delete(f"/api/viewers/{viewer['id']}").status_code == 204
 
 
-def test_a_viewer_over_http_sends_the_token(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+def test_a_viewer_over_http_sends_the_token(tmp_path: Path, monkeypatch) -> None:
     """With ANYCOST_AUTH=all (a token's default) the viewer's reads need the token too."""
     import httpx
     from support.server import CLIENT_HEADERS, ServerProcess

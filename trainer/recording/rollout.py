@@ -66,13 +66,13 @@ class EpisodeRecorder:
         self.seconds = 0.0
         """time spent in start/record (the recording's share of the episode)"""
 
-    def start(self, env, step) -> None:  # noqa: ANN001 (TaskEnv, Step: no import cycle)
+    def start(self, env, step) -> None:  # TaskEnv, Step: no import cycle
         d = env.physics.data.ptr
         self.model = env.physics.model.ptr
         self.episode = Episode(float(d.time), d.qpos.copy(), d.qvel.copy())
         self._obs, self._goal = step.obs, env.goal  # env.goal: set_goal may follow the reset
 
-    def record(self, env, action: np.ndarray, env_action: np.ndarray, step) -> None:  # noqa: ANN001
+    def record(self, env, action: np.ndarray, env_action: np.ndarray, step) -> None:
         """After one env step: `action` (normalised) was chosen on the previous observation."""
         t0 = time.perf_counter()
         ep, d = self.episode, env.physics.data.ptr

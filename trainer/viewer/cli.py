@@ -77,7 +77,7 @@ def _open(args: argparse.Namespace):
         rollout = load_rollout(rollout_path) if rollout_path is not None else None
     except (SourceError, RolloutError) as e:
         fail(str(e))
-    except Exception as e:  # noqa: BLE001 - a database that cannot be read: one line
+    except Exception as e:  # a database that cannot be read: one line
         first = str(e).splitlines()[0] if str(e) else repr(e)
         fail(f"cannot read run {args.run} from {redact_uri(uri)}: {first}")
     if ckpt is None:

@@ -31,7 +31,7 @@ def serve_state(get_state: Callable[[], dict[str, Any]], port: int = 0) -> Threa
     """Start the endpoint in a daemon thread; ``server.server_address[1]`` is its port."""
 
     class Handler(BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802 - http.server's naming
+        def do_GET(self) -> None:  # http.server's naming
             if self.path.split("?")[0] == "/state":
                 body = json.dumps(_clean(get_state())).encode()
                 kind = "application/json"

@@ -35,7 +35,7 @@ class ViewerPolicy:
         try:
             self.cfg = TrainConfig(**state["config"])
             learner = state["learner"]
-        except Exception as e:  # noqa: BLE001 - any failure means "not a trainer checkpoint"
+        except Exception as e:  # any failure means "not a trainer checkpoint"
             raise CheckpointError(f"checkpoint {path} cannot be read: {e}") from None
         self.path = path
         self.env_steps = int(state.get("env_steps", 0))
