@@ -63,6 +63,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=EPISODES, help="episodes per evaluation")
     p.add_argument("--seed", type=int, default=0, help="seed of both agents")
     p.add_argument("--no-sac", action="store_true", help="train ours only (SAC's keys null)")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", dest="overrides",
+        help="a trainer config field for our agent on top of the preset (repeatable; lists as "
+        "a,b), to screen a candidate against the preset on the same protocol",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.quick and args.steps is not None:
         p.error("--quick and --steps: give one (--quick is --steps 30000)")
@@ -78,7 +83,33 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         )
     if not 0 <= args.seed < 2**31:
         p.error("--seed: must be in [0, 2**31)")
+    args.overrides = parse_overrides(args.overrides, p)
     return args
+
+
+def parse_overrides(items: list[str], p: _Parser) -> dict[str, object]:
+    """``FIELD=VALUE`` pairs as TrainConfig keyword arguments, checked by TrainConfig itself so
+    a bad one is one line naming the field, not a traceback at the first evaluation."""
+    from pydantic import ValidationError
+
+    from trainer.config import TrainConfig
+
+    out: dict[str, object] = {}
+    for item in items:
+        field, sep, value = item.partition("=")
+        field = field.strip().replace("-", "_")
+        if not sep or not field:
+            p.error(f"--set {item!r}: expected FIELD=VALUE")
+        if field in ("task", "method", "steps", "seed", "actors", "device"):
+            p.error(f"--set {field}: fixed by the benchmark's protocol")
+        out[field] = value.split(",") if "," in value else value
+    try:
+        TrainConfig(task="cartpole-swingup", method="original", **out)
+    except ValidationError as e:
+        err = e.errors()[0]
+        where = ".".join(str(x) for x in err["loc"]) or "config"
+        p.error(f"--set {where}: {err['msg']}")
+    return out
 
 
 def steps_to(curve: list[dict], threshold: float = THRESHOLD) -> tuple[int | None, float | None]:
@@ -161,7 +192,7 @@ def train_ours(args: argparse.Namespace, go=lambda: None) -> tuple[list[dict], b
 
     cfg = TrainConfig(
         task="cartpole-swingup", method="original", steps=args.steps, seed=args.seed,
-        actors=1, device="cpu",
+        actors=1, device="cpu", **args.overrides,
     )  # fmt: skip
     trainer = Trainer(cfg, tracker=None)  # one torch thread, as trainer processes use
     policy = trainer.eval_policy  # the CPU copy the trainer's own evaluation acts with
@@ -189,7 +220,8 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"cartpole swing-up, {args.steps} env steps each, evaluated every {args.eval_every} "
         f"({args.eval_episodes} episodes, policy mean, suite return); seed {args.seed}; "
-        f"ours: --method original{'' if args.no_sac else '; SB3 SAC beside it'}",
+        f"ours: --method original{''.join(f' --set {k}={v}' for k, v in args.overrides.items())}"
+        f"{'' if args.no_sac else '; SB3 SAC beside it'}",
         flush=True,
     )
     sac = None if args.no_sac else SacPeer(args)
@@ -218,6 +250,7 @@ def main(argv: list[str] | None = None) -> None:
         "eval_every": args.eval_every,
         "eval_episodes": args.eval_episodes,
         "seed": args.seed,
+        "ours_overrides": args.overrides,
         "ours_compiled": compiled,
         "sac": None if sac is None else {k: v for k, v in sac.about.items() if k != "ready"},
         "curves": {"ours": ours, "sac": sac_curve},

@@ -15,8 +15,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from sqlalchemy import BigInteger, Integer, String
-
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 MAX_ID = INT64_MAX
@@ -44,6 +42,8 @@ def _column_type(column: str) -> Any:
 
 def max_length(column: str) -> int:
     """The length of a VARCHAR column (`max_length("runs.name")` → 200)."""
+    from sqlalchemy import String  # as _column_type: the constants above need no SQLAlchemy
+
     t = _column_type(column)
     if not isinstance(t, String) or t.length is None:
         return MAX_TEXT_LENGTH
@@ -52,6 +52,8 @@ def max_length(column: str) -> int:
 
 def int_range(column: str) -> tuple[int, int]:
     """(min, max) of an integer column as PostgreSQL stores it (INTEGER is 32-bit there)."""
+    from sqlalchemy import BigInteger, Integer
+
     t = _column_type(column)  # models.PK is BIGINT with a variant: SQLite's INTEGER is 64-bit too
     if isinstance(t, BigInteger):
         return INT64_MIN, INT64_MAX

@@ -231,6 +231,26 @@ def live_server(tmp_path: Path) -> Iterator[ServerProcess]:
     server.stop()
 
 
+# ---- one recorded training run per session (the Rerun recording and viewer tests) -------------
+
+
+@pytest.fixture(scope="session")
+def recording_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+    """The `anycost serve` the session's recorded run reports to over HTTP."""
+    server = ServerProcess.start(tmp_path_factory.mktemp("rerun") / "data", timeout=30)
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="session")
+def recorded(recording_server: ServerProcess, tmp_path_factory: pytest.TempPathFactory):
+    """A tiny cartpole run with ``record_rollouts`` (support/recorded.py), trained once per
+    session and read by tests/trainer/recording and tests/backend/services."""
+    from support.recorded import train_recorded
+
+    return train_recorded(recording_server.url, tmp_path_factory.mktemp("spill"))
+
+
 # ---- headless Chromium, one per session ---------------------------------------------------------
 
 

@@ -7,4 +7,5 @@ pytest puts tests/ on sys.path (tests/ has no __init__.py).
     mjcf.py       a MuJoCo model with every geom type (trainer/scene and the viewers' tests)
     fsfaults.py   a real tmpfs of a few MiB to fill or remount read-only (full and read-only disks)
     jobs.py       tiny job configs, settings for an app that runs jobs, waiting helpers
+    recorded.py   the session's tiny training run with recording on, and Chromium pages for it
 """

@@ -119,6 +119,24 @@ def test_task_specs_import_without_heavy_dependencies():
     assert out.stdout.strip() == str(len(ALL))
 
 
+def test_a_trainer_usage_error_loads_neither_torch_nor_the_database_layer():
+    """`python -m trainer` parses its arguments with the torch-free config and storage's parser:
+    a mistyped flag is answered before torch, dm_control or SQLAlchemy load (they are most of a
+    trainer process's start-up), and so is the backend's validation of a job config."""
+    code = (
+        "import sys, trainer.config, storage.cli, storage.limits; "
+        "bad = {'torch', 'dm_control', 'sqlalchemy'} & set(sys.modules); assert not bad, bad; "
+        "import storage; storage.Store; assert 'sqlalchemy' in sys.modules"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    bad_flag = subprocess.run(
+        [sys.executable, "-m", "trainer", "--no-such-flag"], capture_output=True, text=True
+    )
+    assert bad_flag.returncode == 2
+    assert bad_flag.stderr.strip().splitlines() == ["error: unrecognized arguments: --no-such-flag"]
+
+
 # ---- costs ----------------------------------------------------------------------------------
 
 

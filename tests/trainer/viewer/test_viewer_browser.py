@@ -19,7 +19,7 @@ from trainer.scene.rollout import load_rollout
 from trainer.tasks import make_env
 from trainer.viewer.scene import node_name
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(240)]  # viewer processes and Chromium
 
 
 def _model():

@@ -11,7 +11,10 @@ from support.server import local_client
 from backend.main import create_app
 from backend.settings import Settings
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(240),
+]  # trains the session's cheetah run; starts viewers
 
 
 @pytest.fixture

@@ -8,12 +8,15 @@ import re
 import socket
 
 import httpx
-from rerun_helpers import FAST
+import pytest
+from support.recorded import FAST
 from support.server import ServerProcess
 
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
 from trainer.loop import Trainer
+
+pytestmark = pytest.mark.slow  # a recording trainer and `anycost serve`
 
 
 def _accepts(host: str, port: int) -> bool:
@@ -23,11 +26,11 @@ def _accepts(host: str, port: int) -> bool:
 
 
 def test_live_stream_url_is_loopback_and_listed_while_running(
-    server: ServerProcess, tmp_path, monkeypatch
+    recording_server: ServerProcess, tmp_path, monkeypatch
 ):
     monkeypatch.setenv("ANYCOST_RERUN_LIVE", "1")
     cfg = TrainConfig(**FAST)
-    tracker = Tracker.from_uri(server.url, data_dir=tmp_path)
+    tracker = Tracker.from_uri(recording_server.url, data_dir=tmp_path)
     tracker.start_run(config=cfg.model_dump(mode="json"), task=cfg.task, method=cfg.method)
     trainer = Trainer(cfg, tracker, out=io.StringIO())
     rec = trainer.recorder
@@ -38,7 +41,9 @@ def test_live_stream_url_is_loopback_and_listed_while_running(
         assert _accepts("127.0.0.1", port)
         # bound to 127.0.0.1 only: another loopback address (reached if bound to all) is refused
         assert not _accepts("127.0.0.2", port)
-        body = httpx.get(f"{server.url}/api/rerun/runs/{tracker.run_id}/recordings").json()
+        body = httpx.get(
+            f"{recording_server.url}/api/rerun/runs/{tracker.run_id}/recordings"
+        ).json()
         assert body["live_url"] == rec.live_url
         assert body["live_viewer_url"].endswith(
             "url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A" + str(port) + "%2Fproxy"
@@ -47,5 +52,5 @@ def test_live_stream_url_is_loopback_and_listed_while_running(
         rec.close()
         tracker.set_status("cancelled")
         tracker.close()
-    body = httpx.get(f"{server.url}/api/rerun/runs/{tracker.run_id}/recordings").json()
+    body = httpx.get(f"{recording_server.url}/api/rerun/runs/{tracker.run_id}/recordings").json()
     assert body["live_url"] is None  # not running any more

@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 import viser
 from support.mjcf import every_geom, geom_id
 from support.server import free_port
 
 from trainer.scene.model import geom_rgba, visible_geoms
 from trainer.viewer.scene import MujocoScene
+
+pytestmark = pytest.mark.slow  # a viser server
 
 
 def test_scene_has_a_node_per_visible_geom_posed_from_mjdata():

@@ -1,5 +1,5 @@
-"""Shared pieces of the Rerun tests (a uniquely named module: several test folders have a
-conftest.py, so tests import from here rather than from "conftest")."""
+"""The session's recorded training run (the ``recorded`` fixture in tests/conftest.py) and what
+the Rerun tests read it with: its artifacts by kind, and a fresh Chromium page."""
 
 from __future__ import annotations
 

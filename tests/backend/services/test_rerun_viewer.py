@@ -5,17 +5,24 @@ run page links to it and shows the λ heatmaps with a slider."""
 from __future__ import annotations
 
 import httpx
-from rerun_helpers import BrowserPage, RecordedRun, in_browser
+import pytest
+from support.recorded import BrowserPage, RecordedRun, in_browser
 from support.server import ServerProcess
 
-
-def _listing(server: ServerProcess, run_id: int) -> dict:
-    return httpx.get(f"{server.url}/api/rerun/runs/{run_id}/recordings").json()
+pytestmark = pytest.mark.slow  # `anycost serve` and Chromium
 
 
-def test_viewer_opens_a_recording_from_the_backend(recorded: RecordedRun, server: ServerProcess):
+def _listing(recording_server: ServerProcess, run_id: int) -> dict:
+    return httpx.get(f"{recording_server.url}/api/rerun/runs/{run_id}/recordings").json()
+
+
+def test_viewer_opens_a_recording_from_the_backend(
+    recorded: RecordedRun, recording_server: ServerProcess
+):
     rollout = next(
-        r for r in _listing(server, recorded.run_id)["recordings"] if r["kind"] == "rerun-rollout"
+        r
+        for r in _listing(recording_server, recorded.run_id)["recordings"]
+        if r["kind"] == "rerun-rollout"
     )
 
     def check(b: BrowserPage) -> None:
@@ -28,20 +35,20 @@ def test_viewer_opens_a_recording_from_the_backend(recorded: RecordedRun, server
         assert "crashed" not in (pg.text_content("#center_text") or "")
         assert not b.errors, f"console errors: {b.errors}"
         # the viewer stays on the backend: no fonts, telemetry or update checks elsewhere
-        outside = [u for u in b.urls if not u.startswith(server.url)]
+        outside = [u for u in b.urls if not u.startswith(recording_server.url)]
         assert not outside, outside
 
     in_browser(check)
 
 
 def test_run_page_opens_rerun_and_slides_through_heatmaps(
-    recorded: RecordedRun, server: ServerProcess
+    recorded: RecordedRun, recording_server: ServerProcess
 ):
-    body = _listing(server, recorded.run_id)
+    body = _listing(recording_server, recorded.run_id)
 
     def check(b: BrowserPage) -> None:
         pg = b.page
-        pg.goto(f"{server.url}/runs/{recorded.run_id}")
+        pg.goto(f"{recording_server.url}/runs/{recorded.run_id}")
         card = pg.locator("[data-card=rerun]")
         links = card.locator("a[data-open=rerun]")
         links.first.wait_for(timeout=15_000)

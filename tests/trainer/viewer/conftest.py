@@ -12,9 +12,9 @@ from pathlib import Path
 
 import httpx
 import pytest
+from support.paths import REPO
 from viewer_helpers import viewer_command
 
-REPO = Path(__file__).resolve().parents[2]
 # Small networks so training takes seconds; evaluations every 150 steps give two Pareto points.
 FAST = dict(
     steps=300, learning_starts=150, eval_every=150, eval_episodes=1, eval_max_steps=30,

@@ -14,18 +14,21 @@ import mujoco
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
-from rerun_helpers import HEATMAP_SHAPE, RecordedRun
+from support.paths import REPO
+from support.recorded import HEATMAP_SHAPE, RecordedRun
 from support.server import ServerProcess
 
 from trainer.recording import scene
 from trainer.scene.rollout import load_rollout
 from trainer.tasks import make_env
 
-RERUN_CLI = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "rerun"
+pytestmark = pytest.mark.slow  # the session's recorded run and `anycost serve`
+
+RERUN_CLI = REPO / ".venv" / "bin" / "rerun"
 
 
-def _download(server: ServerProcess, run_id: int, path: str, dest: Path) -> Path:
-    r = httpx.get(f"{server.url}/api/rerun/runs/{run_id}/rrd/{path}", timeout=30)
+def _download(recording_server: ServerProcess, run_id: int, path: str, dest: Path) -> Path:
+    r = httpx.get(f"{recording_server.url}/api/rerun/runs/{run_id}/rrd/{path}", timeout=30)
     r.raise_for_status()
     out = dest / Path(path).name
     out.write_bytes(r.content)
@@ -52,11 +55,13 @@ def _column(batches: list, name: str) -> list:
 
 
 @pytest.fixture(scope="module")
-def rollout(recorded: RecordedRun, server: ServerProcess, tmp_path_factory) -> dict:
+def rollout(recorded: RecordedRun, recording_server: ServerProcess, tmp_path_factory) -> dict:
     arts = recorded.files("rerun-rollout")
     assert arts, "no rollout was recorded"
     last = arts[-1]
-    path = _download(server, recorded.run_id, last["path"], tmp_path_factory.mktemp("rrd"))
+    path = _download(
+        recording_server, recorded.run_id, last["path"], tmp_path_factory.mktemp("rrd")
+    )
     return {"artifact": last, "path": path, "entities": _entities(path)}
 
 
@@ -117,8 +122,10 @@ def test_rollout_shows_the_heatmap_of_its_evaluation(rollout):
     assert tensors and tensors[0][0]["shape"] == [ny, nx]
 
 
-def test_training_recording_has_one_heatmap_per_evaluation(recorded: RecordedRun, server, tmp_path):
-    path = _download(server, recorded.run_id, "rerun/training.rrd", tmp_path)
+def test_training_recording_has_one_heatmap_per_evaluation(
+    recorded: RecordedRun, recording_server, tmp_path
+):
+    path = _download(recording_server, recorded.run_id, "rerun/training.rrd", tmp_path)
     ents = _entities(path)
     hm = ents["/lambda/heatmap"]
     nx, ny = HEATMAP_SHAPE
@@ -133,13 +140,15 @@ def test_training_recording_has_one_heatmap_per_evaluation(recorded: RecordedRun
     assert ents["/metrics/eval/reward"]["rows"] >= 1
 
 
-def test_states_npz_replays_to_the_recorded_poses(recorded: RecordedRun, rollout, server, tmp_path):
+def test_states_npz_replays_to_the_recorded_poses(
+    recorded: RecordedRun, rollout, recording_server, tmp_path
+):
     """Setting qpos from the .npz and running forward kinematics gives the .rrd's body poses;
     the viser viewer's loader reads the file."""
     art = next(
         a for a in recorded.files("rollout-states") if a["step"] == rollout["artifact"]["step"]
     )
-    r = httpx.get(f"{server.url}/api/runs/{recorded.run_id}/files/{art['path']}")
+    r = httpx.get(f"{recording_server.url}/api/runs/{recorded.run_id}/files/{art['path']}")
     (tmp_path / "s.npz").write_bytes(r.content)
     states = np.load(tmp_path / "s.npz")
     n = rollout["artifact"]["metadata"]["episode_steps"]
@@ -179,9 +188,11 @@ def test_states_npz_replays_to_the_recorded_poses(recorded: RecordedRun, rollout
     np.testing.assert_allclose(states["lambda"][:n], np.exp(lam_raw), rtol=1e-5)
 
 
-def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, server):
+def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, recording_server):
     art = recorded.files("lambda-heatmap")[-1]
-    png = httpx.get(f"{server.url}/api/runs/{recorded.run_id}/files/{art['path']}").content
+    png = httpx.get(
+        f"{recording_server.url}/api/runs/{recorded.run_id}/files/{art['path']}"
+    ).content
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     w, h = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
     nx, ny = HEATMAP_SHAPE
@@ -193,21 +204,21 @@ def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, server):
     )
 
 
-def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, server: ServerProcess):
-    body = httpx.get(f"{server.url}/api/rerun/runs/{recorded.run_id}/recordings").json()
+def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, recording_server: ServerProcess):
+    body = httpx.get(f"{recording_server.url}/api/rerun/runs/{recorded.run_id}/recordings").json()
     kinds = [r["kind"] for r in body["recordings"]]
     assert kinds.count("rerun-rollout") == 2 and kinds.count("rerun-training") == 1
     assert len(body["heatmaps"]) == 2 and body["live_url"] is None  # the run has ended
     rec = body["recordings"][0]
-    assert rec["viewer_url"].startswith(f"{server.url}/api/rerun/viewer/?")
+    assert rec["viewer_url"].startswith(f"{recording_server.url}/api/rerun/viewer/?")
     assert rec["viewer_url"].endswith("url=" + quote(rec["url"], safe=""))
     r = httpx.get(rec["url"])
     assert r.status_code == 200 and r.headers["access-control-allow-origin"] == "*"
     assert r.headers["content-type"] == "application/octet-stream"
 
 
-def test_bad_requests_get_clear_errors(recorded: RecordedRun, server: ServerProcess):
-    api = f"{server.url}/api/rerun"
+def test_bad_requests_get_clear_errors(recorded: RecordedRun, recording_server: ServerProcess):
+    api = f"{recording_server.url}/api/rerun"
     assert httpx.get(f"{api}/runs/999999/recordings").status_code == 404
     r = httpx.get(f"{api}/runs/{recorded.run_id}/rrd/rerun/rollout_step_150.npz")
     assert r.status_code == 422 and ".rrd" in r.text
@@ -219,11 +230,13 @@ def test_bad_requests_get_clear_errors(recorded: RecordedRun, server: ServerProc
 
 
 def test_pareto_recording_has_a_point_per_run_and_evaluation(
-    recorded: RecordedRun, server, tmp_path
+    recorded: RecordedRun, recording_server, tmp_path
 ):
-    run = httpx.get(f"{server.url}/api/runs/{recorded.run_id}").json()
-    url = f"{server.url}/api/rerun/experiments/{run['experiment_id']}/pareto.rrd"
-    listing = httpx.get(f"{server.url}/api/rerun/runs/{recorded.run_id}/recordings").json()
+    run = httpx.get(f"{recording_server.url}/api/runs/{recorded.run_id}").json()
+    url = f"{recording_server.url}/api/rerun/experiments/{run['experiment_id']}/pareto.rrd"
+    listing = httpx.get(
+        f"{recording_server.url}/api/rerun/runs/{recorded.run_id}/recordings"
+    ).json()
     assert listing["pareto_viewer_url"].endswith("url=" + quote(url, safe=""))
     r = httpx.get(url)
     assert r.status_code == 200, r.text
@@ -231,7 +244,7 @@ def test_pareto_recording_has_a_point_per_run_and_evaluation(
     ents = _entities(tmp_path / "p.rrd")
     pts = ents[f"/pareto/runs/{recorded.run_id}"]
     evals = httpx.get(
-        f"{server.url}/api/runs/{recorded.run_id}/metrics", params={"keys": "eval/reward"}
+        f"{recording_server.url}/api/runs/{recorded.run_id}/metrics", params={"keys": "eval/reward"}
     ).json()
     n_evals = len(set(evals["series"]["eval/reward"]["step"]))
     assert n_evals >= 2

@@ -7,7 +7,7 @@ import subprocess
 import pytest
 from viewer_helpers import viewer_command
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]  # viewer processes
 
 
 def _run(viewer_data, *args: str) -> subprocess.CompletedProcess:

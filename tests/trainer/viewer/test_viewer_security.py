@@ -15,7 +15,7 @@ from support.server import local_client
 from backend.main import create_app
 from backend.settings import Settings
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(240)]  # trains the session's cheetah run
 
 
 def _api(db_url: str, data_dir: Path, tmp_path: Path):

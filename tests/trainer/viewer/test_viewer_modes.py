@@ -19,7 +19,7 @@ from trainer.viewer.live import LiveViewer
 from trainer.viewer.policy import ViewerPolicy
 from trainer.viewer.record import record_rollout
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]  # trains a run and serves viser
 
 
 @pytest.fixture(scope="module")
