@@ -132,7 +132,7 @@ def markdown(res: dict, variants: dict) -> str:
 
 def write_report(book: RunBook, here: Path, command: str, wall_s: float, variants: dict,
                  readings: list[str]) -> dict:  # fmt: skip
-    runs = [run_result(book, key, rid) for key, rid in book.state.items()]
+    runs = [run_result(book, key, rid) for key, rid in book.runs().items()]
     old_path = here / "ablations_cartpole.json"
     old = json.loads(old_path.read_text()) if old_path.exists() else {}
     commands = old.get("commands", [])

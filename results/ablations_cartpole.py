@@ -5,7 +5,8 @@
 
 Every run is the constrained method at the paper's bound r̄ = 0.9 (Table I's column), one seed to
 screen (``--seeds 2`` to confirm). A variant is a set of trainer options on top of the preset
-(VARIANTS below). Runs checkpoint and resume like the Table I script (results/runs.py); the report
+(VARIANTS below), each one sweep of the jobs API (grid: the seeds) on the server the script starts
+or on --server; runs checkpoint and resume like the Table I script (results/runs.py); the report
 reads each run's evaluations, including the diagnostics the trainer logs at every evaluation
 (``diag/…``: critic bias against the rollout's Monte-Carlo return, λ' at its upper clamp in states
 that meet the bound, σ there, the sampled-minus-mean penalty gap), and writes
@@ -96,21 +97,31 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--parallel", type=int, default=2)
     ap.add_argument("--eval-every", type=int, default=10_000)
-    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/ablations"))
+    ap.add_argument(
+        "--data-dir",
+        type=Path,
+        default=Path("~/.cache/anycost/ablations"),
+        help="data dir of the server the script starts (its dashboard shows the runs)",
+    )
+    ap.add_argument("--server", help="submit to this running anycost server instead")
     ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
     a = ap.parse_args()
     if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0 or a.eval_every <= 0:
         print("error: --steps, --seeds, --parallel and --eval-every must be > 0", file=sys.stderr)
         sys.exit(2)
-    book = RunBook(a.data_dir, EXPERIMENT)
+    book = RunBook(a.data_dir, EXPERIMENT, a.server, a.parallel)
     todo = specs(a.variants, a.steps, a.seeds, a.eval_every)
     command = "uv run python results/ablations_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    if not a.report:
-        book.run_all(todo, a.parallel)
     from ablation_report import write_report  # the tabulation, in its own file
 
-    write_report(book, HERE, command, time.time() - start, VARIANTS, READINGS)
+    try:
+        book.open(run_jobs=not a.report)
+        if not a.report:
+            book.run_all(todo)
+        write_report(book, HERE, command, time.time() - start, VARIANTS, READINGS)
+    finally:
+        book.close()
 
 
 if __name__ == "__main__":

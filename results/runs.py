@@ -1,109 +1,266 @@
-"""Long result runs that survive sittings: each run has a fixed id in a local store, checkpoints,
-and is resumed from its last checkpoint when the script is started again.
+"""Long result runs as sweeps of the jobs API: the machinery users have, so that a table's runs
+are in the dashboard (Jobs, Sweeps, Runs, Compare) while they train.
 
-Used by the table scripts in this folder; the data (database, checkpoints) lives outside the work
-tree by default, so a fresh checkout of the repository can pick the runs up again on this machine.
+A script lists its runs as RunSpecs (trainer arguments, one key per run such as
+"constrained/seed0"). The RunBook groups them by what precedes "/seed": each group is one sweep,
+its base the group's trainer options and its grid the seeds. By default the book starts an
+`anycost serve` of its own on ``data_dir`` (loopback, a free port, ``parallel`` jobs at once) and
+prints its dashboard URL; with ``server`` it submits to a server that is already running (the
+app from `make run`, say). A sweep that exists under the same name is picked up, not submitted
+again, so starting a script a second time carries on: the server requeues the jobs it was running
+when it stopped, and each resumes from its last checkpoint (backend/jobs/recovery.py). Ctrl-C
+stops the book's own server, whose trainers checkpoint first; a server given with ``server`` is
+left running with the jobs on it.
+
+Reports read the runs back through the same API (``book.store``: get_run, read_series and
+metric_summary, as storage.Store has them).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from storage import Store  # noqa: E402
-from storage.migrate import upgrade  # noqa: E402
+from storage.protocol import CLIENT_HEADER  # noqa: E402
 from trainer.cli import parse_config  # noqa: E402  (torch-free: config and argparse only)
+from trainer.config import TrainConfig  # noqa: E402
+
+TERMINAL = ("succeeded", "failed", "cancelled")
+POLL_S = 20.0
 
 
 @dataclass
 class RunSpec:
     key: str  # e.g. "constrained/seed0"
-    args: list[str]  # trainer CLI arguments, without --run-id/--resume/--data-dir
+    args: list[str]  # trainer CLI arguments, with --seed and --experiment
     steps: int
     meta: dict = field(default_factory=dict)
 
+    @property
+    def group(self) -> str:
+        """The sweep this run belongs to: the key without its "/seedN"."""
+        return self.key.rsplit("/seed", 1)[0]
+
+
+def spec_job(spec: RunSpec) -> tuple[dict[str, Any], int, str]:
+    """(the job config without the seed, the seed, the experiment) of a spec: the fields its
+    arguments give, as the trainer's own parser reads them (the server fills in the preset)."""
+    cfg, args = parse_config(spec.args)
+    given = {
+        k: list(v) if isinstance(v, tuple) else v
+        for k, v in vars(args).items()
+        if k in TrainConfig.model_fields and v is not None and k != "seed"
+    }
+    return given, cfg.seed, args.experiment
+
+
+class ApiStore:
+    """What the reports read, over the HTTP API, in the shapes storage.Store returns."""
+
+    def __init__(self, client: httpx.Client) -> None:
+        self.client = client
+
+    def _get(self, path: str, **params: Any) -> Any:
+        r = self.client.get(path, params=params)
+        r.raise_for_status()
+        return r.json()
+
+    def get_run(self, run_id: int) -> SimpleNamespace:
+        run = self._get(f"/api/runs/{run_id}")
+        for key in ("started_at", "ended_at"):
+            run[key] = datetime.fromisoformat(run[key]) if run.get(key) else None
+        return SimpleNamespace(**run)
+
+    def read_series(self, run_id: int, keys: list[str], max_points: int | None = None) -> dict:
+        body = self._get(
+            f"/api/runs/{run_id}/metrics", keys=",".join(keys), max_points=max_points or 1_000_000
+        )
+        return {run_id: body["series"]}
+
+    def metric_summary(self, run_id: int) -> dict:
+        return self._get(f"/api/runs/{run_id}/metrics/summary")
+
 
 class RunBook:
-    """Maps each RunSpec to a run id in `<data_dir>/anycost.db` and starts/resumes the trainer."""
+    """A result script's runs as sweeps on an anycost server (see the module's docstring)."""
 
-    def __init__(self, data_dir: Path, experiment: str):
+    def __init__(
+        self, data_dir: Path, experiment: str, server: str | None = None, parallel: int = 2
+    ) -> None:
         self.data_dir = data_dir.expanduser().resolve()
-        self.url = f"sqlite:///{self.data_dir / 'anycost.db'}"
-        upgrade(self.url)
-        self.store = Store(self.url, self.data_dir)
         self.experiment = experiment
-        self.state_path = self.data_dir / f"{experiment}_runs.json"
-        self.state = json.loads(self.state_path.read_text()) if self.state_path.exists() else {}
+        self.parallel = parallel
+        self.proc: subprocess.Popen | None = None
+        self.url = server.rstrip("/") if server else None
+        self.client: httpx.Client | None = None
+        self.poll_s = POLL_S
 
-    def run_id(self, spec: RunSpec) -> int:
-        if spec.key not in self.state:
-            cfg, _ = parse_config(spec.args)  # the run row carries the config the trainer will use
-            run = self.store.create_run(
-                experiment=self.experiment,
-                name=f"{self.experiment}-{spec.key.replace('/', '-')}",
-                config=cfg.model_dump(mode="json"),
-                task=cfg.task,
-                method=cfg.method,
-                seed=cfg.seed,
+    # --- the server --------------------------------------------------------------------------
+    def open(self, run_jobs: bool = True) -> RunBook:
+        """Connect: to ``server``, or start one on data_dir (``run_jobs=False``: it only serves
+        the stored runs, for a report, and runs no job)."""
+        if self.url is None:
+            self.url = self._start_server(run_jobs)
+        self.client = httpx.Client(
+            base_url=self.url, headers={CLIENT_HEADER: "results"}, timeout=60
+        )
+        self.client.get("/api/health").raise_for_status()
+        return self
+
+    def _start_server(self, run_jobs: bool) -> str:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        env = {k: v for k, v in os.environ.items() if not k.startswith("ANYCOST_")}
+        env.update(
+            ANYCOST_MAX_JOBS=str(self.parallel), ANYCOST_EXECUTOR="local" if run_jobs else "off"
+        )
+        log = open(self.data_dir / "server.log", "a")  # noqa: SIM115  (the child's, for its life)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "backend.cli", "serve", "--host", "127.0.0.1", "--port",
+             str(port), "--data-dir", str(self.data_dir)],
+            cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        url = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise SystemExit(f"anycost serve exited (log: {self.data_dir / 'server.log'})")
+            try:
+                if httpx.get(f"{url}/api/health", timeout=2).status_code == 200:
+                    return url
+            except httpx.TransportError:
+                pass
+            time.sleep(0.5)
+        self.close()
+        raise SystemExit(
+            f"anycost serve did not answer in 120 s (log: {self.data_dir / 'server.log'})"
+        )
+
+    def close(self) -> None:
+        """Stop the book's own server: SIGTERM, so its trainers checkpoint and their jobs wait
+        in the queue for the next start."""
+        if self.client is not None:
+            self.client.close()
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(120)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+    @property
+    def store(self) -> ApiStore:
+        assert self.client is not None, "RunBook.open() first"
+        return ApiStore(self.client)
+
+    # --- sweeps ------------------------------------------------------------------------------
+    def sweep_name(self, group: str, specs: list[RunSpec]) -> str:
+        return f"{self.experiment}/{group} ({max(s.steps for s in specs)} steps)"
+
+    def _sweeps(self) -> dict[str, dict]:
+        assert self.client is not None
+        r = self.client.get("/api/sweeps", params={"limit": 1000})
+        r.raise_for_status()
+        return {s["name"]: s for s in r.json()["data"] if s["name"]}
+
+    def _groups(self, specs: list[RunSpec]) -> dict[str, list[RunSpec]]:
+        groups: dict[str, list[RunSpec]] = {}
+        for s in specs:
+            groups.setdefault(s.group, []).append(s)
+        return groups
+
+    def submit(self, specs: list[RunSpec]) -> None:
+        """One sweep per group that the server does not have yet."""
+        assert self.client is not None
+        known = self._sweeps()
+        for group, members in self._groups(specs).items():
+            name = self.sweep_name(group, members)
+            if name in known:
+                continue
+            jobs = [spec_job(s) for s in members]
+            base, _, experiment = jobs[0]
+            if any(j[0] != base or j[2] != experiment for j in jobs):
+                raise ValueError(f"{group}: its runs differ in more than the seed")
+            body = {"name": name, "experiment": experiment, "base": base,
+                    "grid": {"seed": sorted(j[1] for j in jobs)}}  # fmt: skip
+            r = self.client.post("/api/sweeps", json=body)
+            if r.status_code != 201:
+                raise SystemExit(f"sweep {name}: {r.status_code} {r.text}")
+            print(f"submitted sweep {r.json()['id']}: {name}", flush=True)
+
+    def runs(self, specs: list[RunSpec] | None = None) -> dict[str, int]:
+        """spec key → run id, for every job of this experiment's sweeps that has a run (or
+        only those of ``specs``)."""
+        out: dict[str, int] = {}
+        wanted = None if specs is None else {s.key for s in specs}
+        prefix = f"{self.experiment}/"
+        for name, sweep in self._sweeps().items():
+            if not name.startswith(prefix):
+                continue
+            group = name[len(prefix) :].rsplit(" (", 1)[0]
+            for job in sweep["jobs"]:
+                key = (
+                    f"{group}/seed{job['values'].get('seed', sweep['base_config'].get('seed', 0))}"
+                )
+                # sweeps come newest first: a key run again at another length is its newest run
+                if job["run_id"] is not None and (wanted is None or key in wanted):
+                    out.setdefault(key, job["run_id"])
+        return out
+
+    def wait(self, specs: list[RunSpec]) -> None:
+        """Print the sweeps' progress until every job has ended."""
+        names = {self.sweep_name(g, m) for g, m in self._groups(specs).items()}
+        last = ""
+        while True:
+            sweeps = [s for n, s in self._sweeps().items() if n in names]
+            line = "; ".join(
+                f"sweep {s['id']} {s['name']}: "
+                + ", ".join(f"{n} {state}" for state, n in sorted(s["states"].items()) if n)
+                + f" ({s['progress']['steps_done']}/{s['progress']['steps_total']} steps)"
+                for s in sweeps
             )
-            self.state[spec.key] = run.id
-            self.state_path.write_text(json.dumps(self.state, indent=1))
-        return self.state[spec.key]
+            if line != last:
+                print(f"{time.strftime('%H:%M:%S')} {line}", flush=True)
+                last = line
+            if all(state in TERMINAL for s in sweeps for state, n in s["states"].items() if n):
+                for s in sweeps:
+                    for job in s["jobs"]:
+                        if job["state"] != "succeeded":
+                            print(f"job {job['id']} ({s['name']}): {job['state']}", flush=True)
+                return
+            time.sleep(self.poll_s)
 
-    def steps_done(self, spec: RunSpec) -> int:
-        ckpts = self.store.list_artifacts(self.run_id(spec), kind="checkpoint")
-        return max((a.step or 0 for a in ckpts), default=0)
+    def run_all(self, specs: list[RunSpec]) -> None:
+        """Submit what is missing and wait for every run; Ctrl-C/SIGTERM stop the wait (and the
+        book's own server, whose trainers checkpoint)."""
+        if self.proc is not None:
+            print(
+                f"dashboard: {self.url}  (runs train there as jobs; log {self.data_dir}/server.log)"
+            )
 
-    def finished(self, spec: RunSpec) -> bool:
-        return self.store.get_run(self.run_id(spec)).status == "succeeded"
-
-    def command(self, spec: RunSpec) -> list[str]:
-        rid = self.run_id(spec)
-        cmd = [sys.executable, "-m", "trainer", *spec.args, "--run-id", str(rid)]
-        cmd += ["--data-dir", str(self.data_dir), "--tracking-uri", self.url]
-        if self.steps_done(spec) > 0:
-            cmd.append("--resume")
-        return cmd
-
-    def run_all(self, specs: list[RunSpec], parallel: int) -> None:
-        """Run every unfinished spec, `parallel` at a time; Ctrl-C/SIGTERM checkpoints them all."""
-        todo = [s for s in specs if not self.finished(s)]
-        running: dict[str, subprocess.Popen] = {}
-        stopping = False
-
-        def stop(*_):
-            nonlocal stopping
-            stopping = True
-            for p in running.values():
-                p.send_signal(signal.SIGTERM)  # the trainer checkpoints and exits
+        def stop(*_: Any) -> None:
+            raise KeyboardInterrupt
 
         signal.signal(signal.SIGTERM, stop)
-        signal.signal(signal.SIGINT, stop)
-        logs = self.data_dir / "logs"
-        logs.mkdir(parents=True, exist_ok=True)
-        while (todo or running) and not (stopping and not running):
-            while todo and len(running) < parallel and not stopping:
-                spec = todo.pop(0)
-                log = open(logs / f"{spec.key.replace('/', '-')}.log", "a")  # noqa: SIM115
-                cmd = self.command(spec)
-                print(
-                    f"start {spec.key} (run {self.run_id(spec)}): {' '.join(cmd[1:])}", flush=True
-                )
-                env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-                running[spec.key] = subprocess.Popen(
-                    cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, env=env
-                )
-            time.sleep(2)
-            for key, p in list(running.items()):
-                if p.poll() is not None:
-                    print(f"end {key}: exit {p.returncode}", flush=True)
-                    del running[key]
+        self.submit(specs)
+        try:
+            self.wait(specs)
+        except KeyboardInterrupt:
+            print("stopped: the jobs resume when the script is started again", flush=True)
+            raise SystemExit(130) from None

@@ -8,6 +8,8 @@
 paper's table): at a bound the agent reaches within the step budget, λ(s) leaves its upper clamp
 and the run shows the cost-minimising phase that r̄ = 0.9 only reaches late.
 
+Each column is one sweep of the jobs API (grid: the seeds) on an `anycost serve` the script starts
+on --data-dir, or on --server; its dashboard shows the runs while they train (results/runs.py).
 Runs are resumed from their checkpoints when the script is started again (Ctrl-C stops them with a
 checkpoint). It writes results/table1_cartpole.json and .md with what was measured: the steps each
 run reached are part of the result, and runs that have not finished are labelled as such.
@@ -100,8 +102,10 @@ def learner_config(configs: list[dict]) -> dict:
 def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float) -> dict:
     result: dict = {}
     per_run = []
+    ids = book.runs(all_specs)
+    all_specs = [s for s in all_specs if s.key in ids]  # a job not started yet has no run
     # One read of each run's metric summaries: its last evaluation and its λ phase come from it.
-    summaries = {s.key: book.store.metric_summary(book.run_id(s)) for s in all_specs}
+    summaries = {s.key: book.store.metric_summary(ids[s.key]) for s in all_specs}
     for proto in PROTOCOLS:
         table = {}
         for method in dict.fromkeys(s.meta["column"] for s in all_specs):
@@ -122,12 +126,12 @@ def report(book: RunBook, all_specs: list[RunSpec], command: str, wall_s: float)
     configs = []
     for s in all_specs:
         e = summaries[s.key]
-        run = book.store.get_run(book.run_id(s))
+        run = book.store.get_run(ids[s.key])
         configs.append(run.config or {})
         per_run.append(
             {
                 "run": s.key,
-                "run_id": book.run_id(s),
+                "run_id": ids[s.key],
                 "status": run.status,
                 "wall_s": (
                     round((run.ended_at - run.started_at).total_seconds())
@@ -292,7 +296,17 @@ def main() -> None:
     ap.add_argument("--parallel", type=int, default=2)
     ap.add_argument("--eval-every", type=int, default=20_000)
     ap.add_argument("--eval-episodes", type=int, default=5)
-    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/table1"))
+    ap.add_argument(
+        "--data-dir",
+        type=Path,
+        default=Path("~/.cache/anycost/table1"),
+        help="data dir of the server the script starts (its dashboard shows the runs)",
+    )
+    ap.add_argument(
+        "--server",
+        help="submit to this running anycost server instead "
+        "(e.g. http://127.0.0.1:8000, the app from make run)",
+    )
     ap.add_argument(
         "--extra-bounds", type=float, nargs="*", default=[], metavar="R",
         help="supplementary constrained columns at these per-step bounds (e.g. 0.6)",
@@ -310,7 +324,7 @@ def main() -> None:
     if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0:
         print("error: --steps, --seeds and --parallel must be > 0", file=sys.stderr)
         sys.exit(2)
-    book = RunBook(a.data_dir, "table1-cartpole")
+    book = RunBook(a.data_dir, "table1-cartpole", a.server, a.parallel)
     if any(not 0 < b < 1 for b in a.extra_bounds):
         print("error: --extra-bounds: per-step bounds must lie in (0, 1)", file=sys.stderr)
         sys.exit(2)
@@ -322,9 +336,16 @@ def main() -> None:
     )
     command = "uv run python results/table1_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    if not a.report:
-        book.run_all(all_specs, a.parallel)
-    res = report(book, all_specs, command, time.time() - start)
+    try:
+        book.open(run_jobs=not a.report)
+        if not a.report:
+            book.run_all(all_specs)
+        if not book.runs(all_specs):
+            print(f"no runs of these columns on {book.url} yet: nothing tabulated", file=sys.stderr)
+            return
+        res = report(book, all_specs, command, time.time() - start)
+    finally:
+        book.close()
     previous = HERE / f"{a.out}.json"
     old = json.loads(previous.read_text()) if a.report and previous.exists() else {}
     if old.get("target_steps") == res["target_steps"]:
