@@ -108,13 +108,18 @@ def test_unknown_task_lists_known_names():
         make_env("cartpole-balance")
 
 
+def _fresh_python(*args: str) -> subprocess.CompletedProcess:
+    """A new interpreter (what a trainer or the backend starts as), so sys.modules is its own."""
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+
+
 def test_task_specs_import_without_heavy_dependencies():
-    code = (
+    out = _fresh_python(
+        "-c",
         "import sys, trainer.task_specs as t; "
         "bad = {'numpy', 'torch', 'dm_control', 'mujoco'} & set(sys.modules); "
-        "assert not bad, bad; print(len(t.TASK_SPECS))"
+        "assert not bad, bad; print(len(t.TASK_SPECS))",
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(len(ALL))
 
@@ -123,16 +128,14 @@ def test_a_trainer_usage_error_loads_neither_torch_nor_the_database_layer():
     """`python -m trainer` parses its arguments with the torch-free config and storage's parser:
     a mistyped flag is answered before torch, dm_control or SQLAlchemy load (they are most of a
     trainer process's start-up), and so is the backend's validation of a job config."""
-    code = (
+    out = _fresh_python(
+        "-c",
         "import sys, trainer.config, storage.cli, storage.limits; "
         "bad = {'torch', 'dm_control', 'sqlalchemy'} & set(sys.modules); assert not bad, bad; "
-        "import storage; storage.Store; assert 'sqlalchemy' in sys.modules"
+        "import storage; storage.Store; assert 'sqlalchemy' in sys.modules",
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    bad_flag = subprocess.run(
-        [sys.executable, "-m", "trainer", "--no-such-flag"], capture_output=True, text=True
-    )
+    bad_flag = _fresh_python("-m", "trainer", "--no-such-flag")
     assert bad_flag.returncode == 2
     assert bad_flag.stderr.strip().splitlines() == ["error: unrecognized arguments: --no-such-flag"]
 
