@@ -31,14 +31,27 @@ OUT = HERE / "sample_efficiency_screen"
 THRESHOLD = 800.0
 
 VARIANTS: dict[str, tuple[str, list[str]]] = {
-    "baseline": ("the cartpole preset as it stands", []),
+    "baseline": ("the preset before this screening: critic_lr 1e-4 (Table IV; seed 0 ran with no "
+                 "--set, when 1e-4 was the preset)", ["critic_lr=1e-4"]),
     "critic_lr_3e-4": ("critic learning rate 3e-4 (SAC's) instead of Table IV's 1e-4",
                        ["critic_lr=3e-4"]),
     "batch_64": ("64 sequences of 4 per update (256 transitions, SAC's batch) instead of 32",
                  ["batch_size=64"]),
-    "critic_lr_1e-3": ("critic learning rate 1e-3", ["critic_lr=1e-3"]),
+    "critic_lr_1e-3": ("critic learning rate 1e-3 (the cartpole preset since this screening)",
+                       ["critic_lr=1e-3"]),
 }  # fmt: skip
 """name → (what it tests, ``--set`` FIELD=VALUE pairs on top of the preset)"""
+
+READINGS: list[str] = [
+    "The critic's learning rate is what held the agent back. At Table IV's 1e-4 seed 0 was at 459 "
+    "at 50k steps; at 3e-4 it was at 713, at 1e-3 at 832 (800 first reached at 30k). A batch of "
+    "64 sequences at 1e-4 reached 594, for 1.36x the CPU time (1259 s against 925 s over 50k steps).",
+    "On two more seeds at 1e-3 the agent was at 768 and 653 at 50k (best 768 and 675), so 800 by "
+    "50k steps is one seed in three: faster than the old preset on every seed, not yet as fast "
+    "as SAC on every seed (SAC's 811 at 50k is itself one seed). 1e-3 is the cartpole preset "
+    "since (CPU_DEPARTURES in trainer/config.py).",
+]
+"""What the measurements say, written after reading the table (each figure from it)."""
 
 
 def result_path(name: str, seed: int) -> Path:
@@ -87,7 +100,9 @@ def write_report() -> None:
         " one seed per variant, so a difference of one run is a hint, not a result).",
         "",
         "Suite return (policy mean, mean of 5 episodes) at each evaluation; SB3 SAC on this "
-        "machine: 811 at 50k steps (`bench/sample_efficiency.py --steps 100000`, stop 20).",
+        "machine: 811 at 50k steps (`bench/sample_efficiency.py --steps 100000`, stop 20). "
+        "Training wall times are not a speed measure: two runs shared the 2 cores, with test "
+        "runs beside them at times.",
         "",
         "| variant | seed | "
         + " | ".join(f"{s // 1000}k" for s in steps)
@@ -104,6 +119,7 @@ def write_report() -> None:
             + f" | {r['ours_steps_to_800'] or '–'} | {last['wall_s']:.0f} "
             f"| {VARIANTS[r['variant']][0]} |"
         )
+    lines += ["", "## Readings", "", *(f"- {r}" for r in READINGS)]
     (HERE / "sample_efficiency_screen.md").write_text("\n".join(lines) + "\n")
 
 

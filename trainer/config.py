@@ -72,6 +72,10 @@ CPU_DEPARTURES: dict[str, str] = {
     "num_samples": "10 on cartpole instead of Acme's 20 (the paper gives no number): the target "
     "critic on the sampled actions is the bulk of an update, and 10 samples ran 1.2x more updates "
     "per second here with an equal learning curve to 60k steps (one seed, README)",
+    "critic_lr": "1e-3 on cartpole instead of Table IV's 1e-4: one actor's run makes one update "
+    "per env step, and at 1e-4 the critic learns the swing-up's values too slowly: in "
+    "results/sample_efficiency_screen.md the suite return at 50k steps was 832, 768 and 653 "
+    "(seeds 0-2) at 1e-3 against 459 at 1e-4 (seed 0)",
     "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
     "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "
     "targets to 1–2 steps",
@@ -82,6 +86,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "cartpole-swingup": {
         **_TABLE_IV_CARTPOLE,
         "policy_lr": 3e-4,
+        "critic_lr": 1e-3,
         "epsilon_mean": 5e-2,
         "num_samples": 10,
         "retrace": False,
