@@ -113,11 +113,12 @@ class RunBook:
     def open(self, run_jobs: bool = True) -> RunBook:
         """Connect: to ``server``, or start one on data_dir (``run_jobs=False``: it only serves
         the stored runs, for a report, and runs no job)."""
+        headers = {CLIENT_HEADER: "results"}
         if self.url is None:
             self.url = self._start_server(run_jobs)
-        self.client = httpx.Client(
-            base_url=self.url, headers={CLIENT_HEADER: "results"}, timeout=60
-        )
+        elif token := os.environ.get("ANYCOST_API_TOKEN"):  # a server of the lab's, with a token
+            headers["Authorization"] = f"Bearer {token}"
+        self.client = httpx.Client(base_url=self.url, headers=headers, timeout=60)
         self.client.get("/api/health").raise_for_status()
         return self
 
