@@ -40,10 +40,13 @@ def tiny(**overrides: Any) -> dict[str, Any]:
 
 
 def long_job(**overrides: Any) -> dict[str, Any]:
-    """A job that runs until cancelled (checkpoints often, so a resume has one to start from)."""
+    """A job that runs until cancelled (checkpoints often, so a resume has one to start from).
+    Not compiled: its 10**6 steps would switch torch.compile on (compile="auto"), whose 10-40 s
+    (minutes on a loaded 2-core machine) every attempt would pay before its first step."""
     return tiny(
-        steps=1_000_000, eval_every=1_000_000, checkpoint_every=50, log_every=50, **overrides
-    )
+        **{"steps": 1_000_000, "eval_every": 1_000_000, "checkpoint_every": 50, "log_every": 50,
+           "compile": "off", **overrides}
+    )  # fmt: skip
 
 
 def wait_for(predicate: Callable[[], Any], timeout: float, what: str, every: float = 0.3) -> Any:

@@ -27,7 +27,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 def _trainer(data: Path, *extra: str, **config: Any) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "trainer", *config_args({**FAST, **config})]
+    # compile off: the long runs here (10**6 steps) would otherwise compile first (compile=auto)
+    cmd = [sys.executable, "-m", "trainer", *config_args({**FAST, "compile": "off", **config})]
     cmd += ["--data-dir", str(data), *extra]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"}
     return subprocess.Popen(
