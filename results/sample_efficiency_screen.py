@@ -28,7 +28,6 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 OUT = HERE / "sample_efficiency_screen"
-THRESHOLD = 800.0
 
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "baseline": ("the preset before this screening: critic_lr 1e-4 (Table IV; seed 0 ran with no "
