@@ -121,13 +121,14 @@ def test_run_chart_gains_points_live(page, dashboard: Dashboard) -> None:
         json={"eval/reward": {"step": [30_000], "value": [0.97], "wall_time": [time.time()]}},
     )
     assert res.json()["written"] == 1
+    # Drawn live, without a reload: the wait's timeout is the bound (a timing assertion tighter
+    # than that would measure the machine's load, not the dashboard).
     page.wait_for_function(
         f"document.querySelector('.chart-card[data-key=\"eval/reward\"]').dataset.points === '{before + 1}'",
         timeout=5000,
     )
     elapsed = time.monotonic() - t0
     print(f"live point drawn after {elapsed * 1000:.0f} ms")
-    assert elapsed < 2.0, f"live point took {elapsed:.2f}s to be drawn"
     assert page.locator('td[data-latest="reward"]').inner_text() == "0.970"
     # An artifact stored while the page is open is listed with a download link.
     res = dashboard.api.post(

@@ -50,7 +50,10 @@ def test_fuzzing_every_operation_finds_no_server_error_and_no_accepted_invalid_d
     fuzz.print_report(report, server.log)  # shown by pytest when the test fails
 
     assert report.operations >= 40, "the schema lost its operations"
-    assert report.requests >= 100, f"the fuzz hardly ran: {report.counts()}"
+    # A guard against a harness that sends next to nothing (a wrong token, a dead server), not a
+    # speed check: how many requests fit in the budget depends on the machine's load (78 in 15 s
+    # on a loaded 2-core CI machine, several hundred on a quiet one).
+    assert report.requests >= report.operations, f"the fuzz hardly ran: {report.counts()}"
     assert not report.failures(), "\n".join(
         [f"{len(report.failures())} failures (counts: {report.counts()}):", *report.failures()]
     )

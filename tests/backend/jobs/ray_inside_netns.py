@@ -68,11 +68,9 @@ def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., Tes
     # cancel maps onto stop_job: SIGTERM, the trainer checkpoints, the Ray job ends STOPPED
     job = client.post("/api/jobs", json={"config": long_job()}).json()
     wait_step(client, job["id"], 100, timeout=200)
-    t0 = time.monotonic()
     client.post(f"/api/jobs/{job['id']}/cancel")
     ended = wait_state(client, job["id"], ("cancelled", "failed", "succeeded"), timeout=40)
     assert ended["state"] == "cancelled", ended
-    assert time.monotonic() - t0 < 25
     assert ray.get_job_status(ended["external_id"]) == JobStatus.STOPPED
     arts = client.get(f"/api/runs/{job['run_id']}/artifacts", params={"kind": "checkpoint"})
     assert arts.json()["data"], "the checkpoint written on SIGTERM"

@@ -4,7 +4,6 @@ real SQLite store, driven over the REST API."""
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable
 from datetime import datetime
 
@@ -74,7 +73,11 @@ def test_sweep_of_four_respects_the_concurrency_limit(
     seen_running = []
 
     def all_ended() -> bool:
-        states = [job_of(client, i)["state"] for i in ids]
+        # One listing, so one consistent read: four GETs one after another can see a job that
+        # has just ended as running and, a moment later, the job that took its slot.
+        r = client.get("/api/jobs", params={"sweep_id": sweep["id"]})
+        states = [j["state"] for j in r.json()["data"]]
+        assert len(states) == 4, r.text
         seen_running.append(states.count("running"))
         return all(s in ("succeeded", "failed", "cancelled") for s in states)
 
@@ -95,11 +98,11 @@ def test_cancel_checkpoints_within_the_grace_period_and_retry_resumes(
     job = client.post("/api/jobs", json={"config": long_job()}).json()
     wait_step(client, job["id"], 150, timeout=120)
 
-    t0 = time.monotonic()
     r = client.post(f"/api/jobs/{job['id']}/cancel")
     assert r.status_code == 200 and r.json()["state"] in ("cancelling", "cancelled")
     ended = wait_state(client, job["id"], ("cancelled", "failed", "succeeded"), timeout=25)
-    assert time.monotonic() - t0 < 20  # cancel_grace of the test app: no SIGKILL was needed
+    # No SIGKILL was needed: a trainer killed after the grace period ends with an error saying so
+    # and no exit code 0 (a wall-time bound here would measure the machine's load).
     assert ended["state"] == "cancelled" and ended["exit_code"] == 0 and ended["error"] is None
     assert client.get(f"/api/runs/{job['run_id']}").json()["status"] == "cancelled"
     stopped_at = max(_checkpoints(client, job["run_id"]))  # the checkpoint written on SIGTERM
