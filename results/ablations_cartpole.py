@@ -26,23 +26,34 @@ from runs import RunBook, RunSpec
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "ablations-cartpole"
 
+OLD_CRITIC = ["--critic-lr", "0.0001"]  # the preset's critic rate when the 70k screen ran
 VARIANTS: dict[str, tuple[str, list[str]]] = {
-    "baseline": ("the cartpole preset as it was when the issue was filed", []),
+    "baseline": ("the cartpole preset as it was when the issue was filed (critic_lr 1e-4)",
+                 OLD_CRITIC),
     "eps_mean_1e-2": ("ε_μ back at Table IV's 1e-2 (collapse: mean KL above its bound)",
-                      ["--epsilon-mean", "0.01"]),
+                      [*OLD_CRITIC, "--epsilon-mean", "0.01"]),
     "eps_cov_1e-4": ("ε_Σ 1e-4: σ may fall 3.2× faster per target period",
-                     ["--epsilon-cov", "0.0001"]),
+                     [*OLD_CRITIC, "--epsilon-cov", "0.0001"]),
     "retrace_seq8_replay100k": ("Retrace on, sequences of 8, replay of 100k transitions",
-                                ["--retrace", "--seq-len", "8", "--replay-size", "100000"]),
+                                [*OLD_CRITIC, "--retrace", "--seq-len", "8", "--replay-size",
+                                 "100000"]),
     "replay100k": ("replay sized to the run: 100k transitions (stale data evicted)",
-                   ["--replay-size", "100000"]),
+                   [*OLD_CRITIC, "--replay-size", "100000"]),
     "cost_weight_1": ("cost head's squared error at weight 1 instead of 1e-2",
-                      ["--cost-loss-weight", "1.0"]),
+                      [*OLD_CRITIC, "--cost-loss-weight", "1.0"]),
     "cost_scale_10": ("cost heads learn Q_c/10 (targets of Q_r's size) at weight 1",
-                      ["--cost-scale", "10", "--cost-loss-weight", "1.0"]),
-    "antiwindup": ("λ' raw output pulled back into its clamp", ["--lambda-antiwindup"]),
+                      [*OLD_CRITIC, "--cost-scale", "10", "--cost-loss-weight", "1.0"]),
+    "antiwindup": ("λ' raw output pulled back into its clamp",
+                   [*OLD_CRITIC, "--lambda-antiwindup"]),
     "exact_cost": ("cost heads learn Q_c − c(a); the known immediate cost |10u| added exactly",
-                   ["--exact-immediate-cost"]),
+                   [*OLD_CRITIC, "--exact-immediate-cost"]),
+    # On the preset with the faster critic (critic_lr 1e-3, results/sample_efficiency_screen.md):
+    # does σ shrink in balance states once the swing-up is learned early?
+    "critic_1e-3": ("the cartpole preset since the sample-efficiency screen (critic_lr 1e-3)", []),
+    "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
+                                 ["--epsilon-cov", "0.0001"]),
+    "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
+                                 ["--epsilon-cov", "0.001"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
