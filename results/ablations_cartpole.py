@@ -26,34 +26,39 @@ from runs import RunBook, RunSpec
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "ablations-cartpole"
 
-OLD_CRITIC = ["--critic-lr", "0.0001"]  # the preset's critic rate when the 70k screen ran
+# The preset's critic rate and covariance bound when the 70k screen ran (both changed since),
+# so each row's options reproduce what it measured.
+OLD_CRITIC = ["--critic-lr", "0.0001"]
+OLD_PRESET = [*OLD_CRITIC, "--epsilon-cov", "0.00001"]
+NEW_CRITIC_OLD_COV = ["--epsilon-cov", "0.00001"]
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "baseline": ("the cartpole preset as it was when the issue was filed (critic_lr 1e-4)",
-                 OLD_CRITIC),
+                 OLD_PRESET),
     "eps_mean_1e-2": ("ε_μ back at Table IV's 1e-2 (collapse: mean KL above its bound)",
-                      [*OLD_CRITIC, "--epsilon-mean", "0.01"]),
+                      [*OLD_PRESET, "--epsilon-mean", "0.01"]),
     "eps_cov_1e-4": ("ε_Σ 1e-4: σ may fall 3.2× faster per target period",
                      [*OLD_CRITIC, "--epsilon-cov", "0.0001"]),
     "retrace_seq8_replay100k": ("Retrace on, sequences of 8, replay of 100k transitions",
-                                [*OLD_CRITIC, "--retrace", "--seq-len", "8", "--replay-size",
+                                [*OLD_PRESET, "--retrace", "--seq-len", "8", "--replay-size",
                                  "100000"]),
     "replay100k": ("replay sized to the run: 100k transitions (stale data evicted)",
-                   [*OLD_CRITIC, "--replay-size", "100000"]),
+                   [*OLD_PRESET, "--replay-size", "100000"]),
     "cost_weight_1": ("cost head's squared error at weight 1 instead of 1e-2",
-                      [*OLD_CRITIC, "--cost-loss-weight", "1.0"]),
+                      [*OLD_PRESET, "--cost-loss-weight", "1.0"]),
     "cost_scale_10": ("cost heads learn Q_c/10 (targets of Q_r's size) at weight 1",
-                      [*OLD_CRITIC, "--cost-scale", "10", "--cost-loss-weight", "1.0"]),
+                      [*OLD_PRESET, "--cost-scale", "10", "--cost-loss-weight", "1.0"]),
     "antiwindup": ("λ' raw output pulled back into its clamp",
-                   [*OLD_CRITIC, "--lambda-antiwindup"]),
+                   [*OLD_PRESET, "--lambda-antiwindup"]),
     "exact_cost": ("cost heads learn Q_c − c(a); the known immediate cost |10u| added exactly",
-                   [*OLD_CRITIC, "--exact-immediate-cost"]),
+                   [*OLD_PRESET, "--exact-immediate-cost"]),
     # On the preset with the faster critic (critic_lr 1e-3, results/sample_efficiency_screen.md):
     # does σ shrink in balance states once the swing-up is learned early?
-    "critic_1e-3": ("the cartpole preset since the sample-efficiency screen (critic_lr 1e-3)", []),
+    "critic_1e-3": ("the cartpole preset after the sample-efficiency screen (critic_lr 1e-3, ε_Σ "
+                    "1e-5)", NEW_CRITIC_OLD_COV),
     "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
                                  ["--epsilon-cov", "0.0001"]),
-    "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
-                                 ["--epsilon-cov", "0.001"]),
+    "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster; the "
+                                 "preset since this screen)", ["--epsilon-cov", "0.001"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
@@ -83,6 +88,15 @@ READINGS: list[str] = [
     "at 50k against the baseline's 0.76, sampled penalty 5.7 against 2.3, σ upright 0.235, λ' at "
     "its upper clamp in 94 % of the batch, Q_r bias +20.5 upright. A sharper cost in a did not "
     "make σ shrink by 50k; the bound was not yet met, so λ' weighed the cost at ≈ 1e-3.",
+    "The covariance bound on the faster critic (critic_lr 1e-3), 50k env steps, seed 0: with ε_Σ "
+    "1e-3 the run ended at a policy-mean reward of 0.841 / 0.962 (full / last half), σ 0.080 in "
+    "upright states and a sampled last-half penalty of 0.49 N (0.018 N with the policy mean: the "
+    "rest is σ); with ε_Σ 1e-4 at 0.810 / 0.956, σ 0.114 and 1.18 N. The looser bound lets σ "
+    "move fast both ways: with 1e-3, σ upright was 0.39, 0.33 and 0.65 at 10k, 20k and 30k "
+    "(while the swing-up was learned) and 0.080 at 50k. For comparison, Table I's constrained "
+    "runs at 50k with ε_Σ 1e-5 (results/table1_cartpole_50k.md, 2 seeds) had a sampled last-half "
+    "penalty of 1.64 N. ε_Σ 1e-3 is the cartpole preset since; results/table1_cartpole_50k_all.md "
+    "is Table I with it.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
