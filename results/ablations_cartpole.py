@@ -55,10 +55,15 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     # does σ shrink in balance states once the swing-up is learned early?
     "critic_1e-3": ("the cartpole preset after the sample-efficiency screen (critic_lr 1e-3, ε_Σ "
                     "1e-5)", NEW_CRITIC_OLD_COV),
-    "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
+    "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster; the "
+                                 "preset since this screen)",
                                  ["--epsilon-cov", "0.0001"]),
-    "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster; the "
-                                 "preset since this screen)", ["--epsilon-cov", "0.001"]),
+    "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
+                                 ["--epsilon-cov", "0.001"]),
+    "critic_1e-3+eps_cov_1e-3+max_std_0.6": ("ε_Σ 1e-3 with σ capped at 0.6 (init 0.5): σ may "
+                                             "fall fast but not grow far while the swing-up is "
+                                             "learned", ["--epsilon-cov", "0.001", "--max-std",
+                                                         "0.6"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
@@ -88,22 +93,32 @@ READINGS: list[str] = [
     "at 50k against the baseline's 0.76, sampled penalty 5.7 against 2.3, σ upright 0.235, λ' at "
     "its upper clamp in 94 % of the batch, Q_r bias +20.5 upright. A sharper cost in a did not "
     "make σ shrink by 50k; the bound was not yet met, so λ' weighed the cost at ≈ 1e-3.",
-    "The covariance bound on the faster critic (critic_lr 1e-3), 50k env steps, seed 0: with ε_Σ "
+    "The covariance bound on the faster critic (critic_lr 1e-3), 50k env steps. Seed 0: with ε_Σ "
     "1e-3 the run ended at a policy-mean reward of 0.841 / 0.962 (full / last half), σ 0.080 in "
     "upright states and a sampled last-half penalty of 0.49 N (0.018 N with the policy mean: the "
-    "rest is σ); with ε_Σ 1e-4 at 0.810 / 0.956, σ 0.114 and 1.18 N. The looser bound lets σ "
-    "move fast both ways: with 1e-3, σ upright was 0.39, 0.33 and 0.65 at 10k, 20k and 30k "
-    "(while the swing-up was learned) and 0.080 at 50k. For comparison, Table I's constrained "
-    "runs at 50k with ε_Σ 1e-5 (results/table1_cartpole_50k.md, 2 seeds) had a sampled last-half "
-    "penalty of 1.64 N. ε_Σ 1e-3 is the cartpole preset since; results/table1_cartpole_50k_all.md "
-    "is Table I with it.",
+    "rest is σ); with ε_Σ 1e-4 at 0.810 / 0.956, σ 0.114 and 1.18 N. The looser bound moves σ "
+    "fast both ways: with 1e-3, σ upright was 0.39, 0.33, 0.65 and 0.53 at 10k–40k, then 0.080.",
+    "Seed 1 does not hold 1e-3 up: a Table I run with ε_Σ 1e-3 in the preset (stopped after its "
+    "constrained column; ~/.cache/anycost/table1_cov1e-3) had seed 1 at a sampled reward of 0.540 "
+    "and 4.93 N over the full episode, 97 % of its batch with λ' at the upper clamp; with σ "
+    "capped at 0.6 (critic_1e-3+eps_cov_1e-3+max_std_0.6) σ upright fell to 0.029 by 10k and the "
+    "swing-up was not learned (0.219 at 50k). ε_Σ 1e-4 held on seed 1: 0.762 / 0.840, σ 0.081, "
+    "sampled 1.87 / 1.29 N.",
+    "Against Table I's constrained runs at 50k with ε_Σ 1e-5 (results/table1_cartpole_50k.md, "
+    "seeds 0 and 1: policy-mean reward 0.763 full, sampled penalty 2.23 N full and 1.64 N last "
+    "half), ε_Σ 1e-4's two seeds average 0.786 and 1.99 N / 1.24 N: a modest gain, mostly in the "
+    "last half (seed 0's full-episode penalty is the same, 2.10 against 2.09 N). 1e-4 is the "
+    "cartpole preset since; σ upright stays near 0.08–0.11, far from the ~2e-3 the paper's "
+    "last-half penalty implies.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
 
-def specs(variants: list[str], steps: int, seeds: int, eval_every: int) -> list[RunSpec]:
+def specs(
+    variants: list[str], steps: int, seeds: int, eval_every: int, first_seed: int = 0
+) -> list[RunSpec]:
     out = []
-    for seed in range(seeds):
+    for seed in range(first_seed, first_seed + seeds):
         for name in variants:
             args = [
                 "--task", "cartpole-swingup", "--method", "constrained", "--bound", "0.9",
@@ -120,6 +135,7 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first … first+seeds−1")
     ap.add_argument("--parallel", type=int, default=2)
     ap.add_argument("--eval-every", type=int, default=10_000)
     ap.add_argument(
@@ -134,8 +150,11 @@ def main() -> None:
     if a.steps <= 0 or a.seeds <= 0 or a.parallel <= 0 or a.eval_every <= 0:
         print("error: --steps, --seeds, --parallel and --eval-every must be > 0", file=sys.stderr)
         sys.exit(2)
+    if a.first_seed < 0:
+        print("error: --first-seed must be >= 0", file=sys.stderr)
+        sys.exit(2)
     book = RunBook(a.data_dir, EXPERIMENT, a.server, a.parallel)
-    todo = specs(a.variants, a.steps, a.seeds, a.eval_every)
+    todo = specs(a.variants, a.steps, a.seeds, a.eval_every, a.first_seed)
     command = "uv run python results/ablations_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
     from ablation_report import write_report  # the tabulation, in its own file

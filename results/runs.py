@@ -174,6 +174,16 @@ class RunBook:
     def sweep_name(self, group: str, specs: list[RunSpec]) -> str:
         return f"{self.experiment}/{group} ({max(s.steps for s in specs)} steps)"
 
+    @staticmethod
+    def _more_seeds_name(name: str, seeds: list[int]) -> str:
+        """The name of a later sweep that adds `seeds` to the group's sweep `name`."""
+        return f"{name[:-1]}; seeds {','.join(map(str, seeds))})"
+
+    @staticmethod
+    def _of_group(sweep_name: str, name: str) -> bool:
+        """Whether `sweep_name` is the group's sweep `name` or one that added seeds to it."""
+        return sweep_name == name or sweep_name.startswith(f"{name[:-1]}; seeds ")
+
     def _sweeps(self) -> dict[str, dict]:
         assert self.client is not None
         r = self.client.get("/api/sweeps", params={"limit": 1000})
@@ -192,14 +202,25 @@ class RunBook:
         known = self._sweeps()
         for group, members in self._groups(specs).items():
             name = self.sweep_name(group, members)
-            if name in known:
-                continue
+            # Seeds the group's sweeps already hold are resumed, not submitted again; asking for
+            # more seeds (or other ones) later adds a sweep of the missing seeds only.
+            held = {
+                job["values"].get("seed", sweep["base_config"].get("seed", 0))
+                for sweep_name, sweep in known.items()
+                if self._of_group(sweep_name, name)
+                for job in sweep["jobs"]
+            }
             jobs = [spec_job(s) for s in members]
             base, _, experiment = jobs[0]
             if any(j[0] != base or j[2] != experiment for j in jobs):
                 raise ValueError(f"{group}: its runs differ in more than the seed")
+            missing = sorted(j[1] for j in jobs if j[1] not in held)
+            if not missing:
+                continue
+            if held:
+                name = self._more_seeds_name(name, missing)
             body = {"name": name, "experiment": experiment, "base": base,
-                    "grid": {"seed": sorted(j[1] for j in jobs)}}  # fmt: skip
+                    "grid": {"seed": missing}}  # fmt: skip
             r = self.client.post("/api/sweeps", json=body)
             if r.status_code != 201:
                 raise SystemExit(f"sweep {name}: {r.status_code} {r.text}")
@@ -229,7 +250,9 @@ class RunBook:
         names = {self.sweep_name(g, m) for g, m in self._groups(specs).items()}
         last = ""
         while True:
-            sweeps = [s for n, s in self._sweeps().items() if n in names]
+            sweeps = [
+                s for n, s in self._sweeps().items() if any(self._of_group(n, g) for g in names)
+            ]
             line = "; ".join(
                 f"sweep {s['id']} {s['name']}: "
                 + ", ".join(f"{n} {state}" for state, n in sorted(s["states"].items()) if n)

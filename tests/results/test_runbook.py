@@ -38,6 +38,14 @@ def test_a_table_trains_as_one_sweep_per_column_and_reports_through_the_api(tmp_
         book.run_all(specs)  # a second start carries on with the sweep it finds
         assert len(httpx.get(f"{book.url}/api/sweeps").json()["data"]) == 1
 
+        # a second seed asked for later: one more sweep, of that seed only
+        book.run_all(table1_cartpole.specs(400, 2, 400, 1, methods=("original",)))
+        later, first = httpx.get(f"{book.url}/api/sweeps").json()["data"]
+        assert first["id"] == sweep["id"] and first["grid"] == {"seed": [0]}
+        assert later["name"] == "table1-cartpole/original (400 steps; seeds 1)"
+        assert later["grid"] == {"seed": [1]} and later["states"] == {"succeeded": 1}
+        assert book.runs() == {"original/seed0": run_id, "original/seed1": later["jobs"][0]["run_id"]}  # fmt: skip
+
         res = table1_cartpole.report(book, specs, "cmd", 0.0)
         (row,) = res["runs"]
         assert (row["run_id"], row["status"], row["last_eval_step"]) == (run_id, "succeeded", 400)
