@@ -55,8 +55,7 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     # does σ shrink in balance states once the swing-up is learned early?
     "critic_1e-3": ("the cartpole preset after the sample-efficiency screen (critic_lr 1e-3, ε_Σ "
                     "1e-5)", NEW_CRITIC_OLD_COV),
-    "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster; the "
-                                 "preset since this screen)",
+    "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
                                  ["--epsilon-cov", "0.0001"]),
     "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
                                  ["--epsilon-cov", "0.001"]),
@@ -107,9 +106,12 @@ READINGS: list[str] = [
     "Against Table I's constrained runs at 50k with ε_Σ 1e-5 (results/table1_cartpole_50k.md, "
     "seeds 0 and 1: policy-mean reward 0.763 full, sampled penalty 2.23 N full and 1.64 N last "
     "half), ε_Σ 1e-4's two seeds average 0.786 and 1.99 N / 1.24 N: a modest gain, mostly in the "
-    "last half (seed 0's full-episode penalty is the same, 2.10 against 2.09 N). 1e-4 is the "
-    "cartpole preset since; σ upright stays near 0.08–0.11, far from the ~2e-3 the paper's "
-    "last-half penalty implies.",
+    "last half (seed 0's full-episode penalty is the same, 2.10 against 2.09 N). Table I at 50k "
+    "with ε_Σ 1e-4 in the preset, all three columns (results/table1_cartpole_50k_all.md), then "
+    "had the unconstrained agent's reward fall too (sampled 0.701 / 0.752 against 0.758 / 0.869 "
+    "at 1e-5) and the penalty contrast shrink (1.4× full, 1.8× last half, against 1.8× and "
+    "2.2×), so the preset keeps Table IV's 1e-5. Either way σ upright stays near 0.08–0.11, far "
+    "from the ~2e-3 the paper's last-half penalty implies.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 

@@ -80,7 +80,7 @@ def specs(
 
 LEARNER_KEYS = (
     "num_samples", "batch_size", "seq_len", "policy_lr", "critic_lr", "epsilon_mean",
-    "retrace", "cost_loss_weight", "compile",
+    "epsilon_cov", "retrace", "cost_loss_weight", "compile",
 )  # fmt: skip
 """Hyperparameters the table is labelled with: presets change between sittings."""
 

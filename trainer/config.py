@@ -76,11 +76,6 @@ CPU_DEPARTURES: dict[str, str] = {
     "per env step, and at 1e-4 the critic learns the swing-up's values too slowly: in "
     "results/sample_efficiency_screen.md the suite return at 50k steps was 832, 768 and 653 "
     "(seeds 0-2) at 1e-3 against 459 at 1e-4 (seed 0)",
-    "epsilon_cov": "1e-4 on cartpole instead of Table IV's 1e-5: the bound holds per target "
-    "period (100 updates), and at 1e-5 σ may change by ~0.3 % a period, slow for one actor's "
-    "50k updates; in results/ablations_cartpole.md (50k steps, seeds 0 and 1) σ upright ended "
-    "at 0.114 and 0.081 and the sampled last-half penalty at 1.18 and 1.29 N, against 1.64 N "
-    "(mean of 2 seeds) at 1e-5; 1e-3 let σ collapse early or grow (seed 1: 0.54 reward)",
     "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
     "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "
     "targets to 1–2 steps",
@@ -93,7 +88,6 @@ PRESETS: dict[str, dict[str, Any]] = {
         "policy_lr": 3e-4,
         "critic_lr": 1e-3,
         "epsilon_mean": 5e-2,
-        "epsilon_cov": 1e-4,
         "num_samples": 10,
         "retrace": False,
         "epsilon_penalty": 1e-2,
