@@ -115,8 +115,10 @@ def _assert_same_losses(got, want) -> None:
 needs_cxx = pytest.mark.skipif(
     shutil.which(os.environ.get("CXX", "g++")) is None, reason="torch.compile needs a C++ compiler"
 )
+# The compiled cases are `slow`: Inductor builds C++ for them (10-65 s each without its cache in
+# /tmp/torchinductor_$USER), so `make test-fast` leaves them to `make test`.
 CASES = [pytest.param(v, False, id=f"{v}-eager") for v in VARIANTS] + [
-    pytest.param(v, True, id=f"{v}-compiled", marks=needs_cxx)
+    pytest.param(v, True, id=f"{v}-compiled", marks=[needs_cxx, pytest.mark.slow])
     for v in ("constrained", "exact-cost")
 ]
 
