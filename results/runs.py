@@ -68,6 +68,11 @@ def spec_job(spec: RunSpec) -> tuple[dict[str, Any], int, str]:
     return given, cfg.seed, args.experiment
 
 
+def _job_seed(sweep: dict, job: dict) -> int:
+    """The seed a sweep's job trains: its grid value, else the sweep's base config's."""
+    return int(job["values"].get("seed", sweep["base_config"].get("seed", 0)))
+
+
 class ApiStore:
     """What the reports read, over the HTTP API, in the shapes storage.Store returns."""
 
@@ -205,7 +210,7 @@ class RunBook:
             # Seeds the group's sweeps already hold are resumed, not submitted again; asking for
             # more seeds (or other ones) later adds a sweep of the missing seeds only.
             held = {
-                job["values"].get("seed", sweep["base_config"].get("seed", 0))
+                _job_seed(sweep, job)
                 for sweep_name, sweep in known.items()
                 if self._of_group(sweep_name, name)
                 for job in sweep["jobs"]
@@ -237,9 +242,7 @@ class RunBook:
                 continue
             group = name[len(prefix) :].rsplit(" (", 1)[0]
             for job in sweep["jobs"]:
-                key = (
-                    f"{group}/seed{job['values'].get('seed', sweep['base_config'].get('seed', 0))}"
-                )
+                key = f"{group}/seed{_job_seed(sweep, job)}"
                 # sweeps come newest first: a key run again at another length is its newest run
                 if job["run_id"] is not None and (wanted is None or key in wanted):
                     out.setdefault(key, job["run_id"])
