@@ -26,18 +26,24 @@ from runs import RunBook, RunSpec
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "ablations-cartpole"
 
-# The preset's critic rate and covariance bound when the 70k screen ran (both changed since),
-# so each row's options reproduce what it measured.
+
+def one_cov(epsilon: str) -> list[str]:
+    """ε_Σ = ``epsilon`` for the whole run (the preset now schedules it: 1e-5, then 1e-3)."""
+    return ["--epsilon-cov", epsilon, "--epsilon-cov-final", epsilon]
+
+
+# The preset's critic rate and covariance bound when each screen ran (both changed since), so
+# each row's options reproduce what it measured.
 OLD_CRITIC = ["--critic-lr", "0.0001"]
-OLD_PRESET = [*OLD_CRITIC, "--epsilon-cov", "0.00001"]
-NEW_CRITIC_OLD_COV = ["--epsilon-cov", "0.00001"]
+OLD_PRESET = [*OLD_CRITIC, *one_cov("0.00001")]
+NEW_CRITIC_OLD_COV = one_cov("0.00001")
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "baseline": ("the cartpole preset as it was when the issue was filed (critic_lr 1e-4)",
                  OLD_PRESET),
     "eps_mean_1e-2": ("ε_μ back at Table IV's 1e-2 (collapse: mean KL above its bound)",
                       [*OLD_PRESET, "--epsilon-mean", "0.01"]),
     "eps_cov_1e-4": ("ε_Σ 1e-4: σ may fall 3.2× faster per target period",
-                     [*OLD_CRITIC, "--epsilon-cov", "0.0001"]),
+                     [*OLD_CRITIC, *one_cov("0.0001")]),
     "retrace_seq8_replay100k": ("Retrace on, sequences of 8, replay of 100k transitions",
                                 [*OLD_PRESET, "--retrace", "--seq-len", "8", "--replay-size",
                                  "100000"]),
@@ -56,13 +62,20 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "critic_1e-3": ("the cartpole preset after the sample-efficiency screen (critic_lr 1e-3, ε_Σ "
                     "1e-5)", NEW_CRITIC_OLD_COV),
     "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
-                                 ["--epsilon-cov", "0.0001"]),
+                                 one_cov("0.0001")),
     "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
-                                 ["--epsilon-cov", "0.001"]),
+                                 one_cov("0.001")),
     "critic_1e-3+eps_cov_1e-3+max_std_0.6": ("ε_Σ 1e-3 with σ capped at 0.6 (init 0.5): σ may "
                                              "fall fast but not grow far while the swing-up is "
-                                             "learned", ["--epsilon-cov", "0.001", "--max-std",
+                                             "learned", [*one_cov("0.001"), "--max-std",
                                                          "0.6"]),
+    # ε_Σ scheduled: Table IV's 1e-5 while the swing-up is learned (σ stays for exploration; 1e-3
+    # from the start let seed 1's σ wander and cost it the swing-up), 1e-3 after 25k steps so σ
+    # can fall in the balance states within the remaining budget.
+    "critic_1e-3+eps_cov_1e-5_then_1e-3_at_25k": ("ε_Σ 1e-5 to env step 25k, then 1e-3",
+                                                  ["--epsilon-cov", "0.00001",
+                                                   "--epsilon-cov-final", "0.001",
+                                                   "--epsilon-cov-after", "25000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 

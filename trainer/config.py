@@ -76,6 +76,12 @@ CPU_DEPARTURES: dict[str, str] = {
     "per env step, and at 1e-4 the critic learns the swing-up's values too slowly: in "
     "results/sample_efficiency_screen.md the suite return at 50k steps was 832, 768 and 653 "
     "(seeds 0-2) at 1e-3 against 459 at 1e-4 (seed 0)",
+    "epsilon_cov_final": "on cartpole ε_Σ is Table IV's 1e-5 for the first 25k env steps, then "
+    "1e-3: at 1e-5, σ can fall by ≈ 0.45 % per KL-reference period and the sampled actions' "
+    "penalty stays ≈ 8σ N after the swing-up is learned; 1e-3 from the start let σ wander and "
+    "seed 1 never learned the swing-up. In results/ablations_cartpole.md (50k steps, seeds 0 "
+    "and 1) the schedule's sampled last-half penalty was 0.20 and 0.24 N against 1.64 N (mean) "
+    "with 1e-5 throughout",
     "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
     "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "
     "targets to 1–2 steps",
@@ -88,6 +94,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "policy_lr": 3e-4,
         "critic_lr": 1e-3,
         "epsilon_mean": 5e-2,
+        "epsilon_cov_final": 1e-3,
+        "epsilon_cov_after": 25_000,
         "num_samples": 10,
         "retrace": False,
         "epsilon_penalty": 1e-2,
@@ -210,6 +218,12 @@ class TrainConfig(BaseModel):
     """M-step KL bound on the mean ε_μ"""
     epsilon_cov: float = Field(1e-5, gt=0, le=10)
     """M-step KL bound on the covariance ε_Σ"""
+    epsilon_cov_final: float | None = Field(None, gt=0, le=10)
+    """ε_Σ from env step epsilon_cov_after on (None: epsilon_cov throughout). A tight bound while
+    the policy is still learning what to do keeps σ for exploration; a looser one afterwards lets
+    σ fall on a CPU budget (ln σ moves by ≈ √(2ε_Σ) per KL-reference period, issue 14)"""
+    epsilon_cov_after: int = Field(0, ge=0, le=MAX_STEPS)
+    """env step at which ε_Σ changes from epsilon_cov to epsilon_cov_final"""
     epsilon_penalty: float = Field(1e-3, gt=0, le=10)
     """E-step KL bound of the out-of-bounds action penalty (MO-MPO style; 1e-2 on cartpole)"""
     lambda_epsilon: float = Field(1e-3, gt=0, lt=0.5)
@@ -298,6 +312,8 @@ class TrainConfig(BaseModel):
             raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
         if self.init_std > self.max_std:
             raise ValueError("init_std: must not exceed max_std")
+        if self.epsilon_cov_after > 0 and self.epsilon_cov_final is None:
+            raise ValueError("epsilon_cov_after: needs epsilon_cov_final (the bound to change to)")
         if self.exact_immediate_cost and not spec.costs_from_action:
             raise ValueError(
                 f"exact_immediate_cost: the cost of {self.task} ({', '.join(spec.cost_names)}) "
@@ -362,6 +378,12 @@ class TrainConfig(BaseModel):
         import math
 
         return math.log(1.0 / self.lambda_epsilon - 1.0)
+
+    def epsilon_cov_at(self, env_steps: int) -> float:
+        """The M-step's covariance bound ε_Σ (Eq. 11) in force at ``env_steps``."""
+        if self.epsilon_cov_final is not None and env_steps >= self.epsilon_cov_after:
+            return self.epsilon_cov_final
+        return self.epsilon_cov
 
     def value_bound(self, z: float | None = None) -> float:
         """V̄_r = r̄ / (1 − γ) for a per-step bound r̄ (Sec. III-A), or z / (1 − γ) (Sec. III-D)."""

@@ -336,6 +336,7 @@ class Learner:
                 "mpo/kl_cov": aux["kl_cov"].item(),
                 "mpo/alpha_mean": aux["alpha_mean"].item(),
                 "mpo/alpha_cov": aux["alpha_cov"].item(),
+                "mpo/epsilon_cov": self.duals.epsilon_cov,  # ε_Σ in force (it may be scheduled)
                 "mpo/kl_weights": _kl_from_uniform(aux["weights"]).item(),
                 "mpo/q_policy_mean": aux["q_policy"].mean().item(),
                 "mpo/policy_loss": aux["loss_policy"].item(),

@@ -1,0 +1,44 @@
+"""A scheduled covariance bound (issue 14): ε_Σ changes at the configured env step, in a real
+run as in the config, and the run's metrics show the bound in force."""
+
+from __future__ import annotations
+
+import sqlite3
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+from test_smoke import _train
+
+from trainer.config import TrainConfig
+
+
+def test_the_bound_in_force_changes_at_the_configured_step():
+    cfg = TrainConfig(epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=20_000)
+    assert cfg.epsilon_cov_at(0) == cfg.epsilon_cov_at(19_999) == 1e-5
+    assert cfg.epsilon_cov_at(20_000) == cfg.epsilon_cov_at(10**6) == 1e-3
+    assert TrainConfig(epsilon_cov=1e-5).epsilon_cov_at(10**6) == 1e-5  # no schedule: one bound
+
+
+def test_a_switch_step_without_the_bound_to_switch_to_is_refused():
+    with pytest.raises(ValidationError, match="epsilon_cov_after: needs epsilon_cov_final"):
+        TrainConfig(epsilon_cov_after=20_000)
+
+
+def test_a_run_logs_the_bound_it_used_before_and_after_the_switch(tmp_path):
+    run_id, status, trainer, _ = _train(
+        tmp_path, epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=250, log_every=50
+    )
+    assert status == "succeeded"
+    assert trainer.learner.duals.epsilon_cov == 1e-3
+    with sqlite3.connect(tmp_path / "anycost.db") as db:
+        blobs = db.execute(
+            "SELECT steps, \"values\" FROM metrics WHERE run_id = ? AND key = 'mpo/epsilon_cov'",
+            (run_id,),
+        ).fetchall()
+    assert blobs, "mpo/epsilon_cov was not logged"
+    steps = np.concatenate([np.frombuffer(s, "<i8") for s, _ in blobs])
+    vals = np.concatenate([np.frombuffer(v, "<f8") for _, v in blobs])
+    # each point is the mean over its log interval: the one holding step 250 mixes the two
+    by_step = dict(zip(steps.tolist(), vals.tolist(), strict=True))
+    assert by_step[200] == pytest.approx(1e-5) and by_step[300] == pytest.approx(1e-3)
