@@ -14,9 +14,9 @@ test: setup frontend
 	$(UV) run pytest -n auto
 	@if [ -f frontend/package.json ]; then cd frontend && $(NPM) test --silent; fi
 
-# The edit–test loop: everything but the tests marked `slow` (those that start a trainer, a server,
-# a viewer, Ray or Chromium, or torch.compile C++), and Vitest where the dashboard's packages are installed. No
-# dashboard build: no test left in this tier opens it.
+# The edit–test loop: everything but the tests marked `slow` (those that train, in-process or in a
+# trainer, start a server, a viewer, Ray or Chromium, or torch.compile C++), and Vitest where the
+# dashboard's packages are installed. No dashboard build: no test left in this tier opens it.
 test-fast: setup
 	$(UV) run pytest -n auto -m "not slow"
 	@if [ -d frontend/node_modules ]; then cd frontend && $(NPM) test --silent; fi

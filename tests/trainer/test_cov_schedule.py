@@ -25,6 +25,7 @@ def test_a_switch_step_without_the_bound_to_switch_to_is_refused():
         TrainConfig(epsilon_cov_after=20_000)
 
 
+@pytest.mark.slow  # trains
 def test_a_run_logs_the_bound_it_used_before_and_after_the_switch(tmp_path):
     run_id, status, trainer, _ = _train(
         tmp_path, epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=250, log_every=50

@@ -97,6 +97,7 @@ def test_states_that_miss_the_bound_by_their_return_are_not_counted_as_meeting()
     assert m["diag/lambda_at_max_meeting"] == 0.0
 
 
+@pytest.mark.slow  # trains
 def test_every_evaluation_of_a_run_logs_the_diagnostics_and_where_the_time_went(tmp_path):
     cfg = TrainConfig(task="cartpole-swingup", method="constrained", steps=400, learning_starts=200,
                       eval_every=200, eval_episodes=1, log_every=200, **SMALL)  # fmt: skip

@@ -116,6 +116,7 @@ FAST = dict(
 )  # fmt: skip
 
 
+@pytest.mark.slow  # trains
 def test_cartpole_trains_with_it_and_its_checkpoint_loads(tmp_path: Path):
     cfg = TrainConfig(**FAST)
     tracker = Tracker.from_uri(f"sqlite:///{tmp_path / 'anycost.db'}", data_dir=tmp_path)

@@ -70,6 +70,7 @@ SMOKE_CASES = [(SMOKE_TASK, m) for m in METHODS] + [
 ]
 
 
+@pytest.mark.slow  # trains (in this process): the edit–test loop leaves training to `make test`
 @pytest.mark.parametrize(("task", "method"), SMOKE_CASES, ids=[f"{t}-{m}" for t, m in SMOKE_CASES])
 def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
     extra = {"alpha": 1e-2} if "penalty" in method else {}
@@ -85,6 +86,7 @@ def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
     assert "step 300/300" in out and "ETA" in out
 
 
+@pytest.mark.slow  # trains
 def test_conditional_velocity_run_logs_each_target(tmp_path):
     run_id, status, _, _ = _train(tmp_path, task="cheetah-velocity", target_range=(0.0, 1.0))
     keys = _latest(tmp_path, run_id)
@@ -92,6 +94,7 @@ def test_conditional_velocity_run_logs_each_target(tmp_path):
     assert "lagrange/margin_mean" in keys
 
 
+@pytest.mark.slow  # trains twice
 def test_resume_continues_the_step_count(tmp_path):
     run_id, _, first, _ = _train(tmp_path, steps=200, learning_starts=50)
     run2, status, second, out = _train(
