@@ -17,12 +17,21 @@ def test_the_bound_in_force_changes_at_the_configured_step():
     cfg = TrainConfig(epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=20_000)
     assert cfg.epsilon_cov_at(0) == cfg.epsilon_cov_at(19_999) == 1e-5
     assert cfg.epsilon_cov_at(20_000) == cfg.epsilon_cov_at(10**6) == 1e-3
-    assert TrainConfig(epsilon_cov=1e-5).epsilon_cov_at(10**6) == 1e-5  # no schedule: one bound
+    # no schedule (the humanoid preset has none): one bound throughout
+    assert TrainConfig(task="humanoid-stand").epsilon_cov_at(10**6) == 1e-5
+
+
+def test_the_cartpole_preset_loosens_the_bound_after_the_swing_up_phase():
+    cfg = TrainConfig(task="cartpole-swingup")
+    assert cfg.epsilon_cov_at(24_999) == 1e-5 and cfg.epsilon_cov_at(25_000) == 1e-3
+    # the way to one bound throughout: the same value for both
+    one = TrainConfig(task="cartpole-swingup", epsilon_cov=1e-4, epsilon_cov_final=1e-4)
+    assert one.epsilon_cov_at(0) == one.epsilon_cov_at(10**6) == 1e-4
 
 
 def test_a_switch_step_without_the_bound_to_switch_to_is_refused():
     with pytest.raises(ValidationError, match="epsilon_cov_after: needs epsilon_cov_final"):
-        TrainConfig(epsilon_cov_after=20_000)
+        TrainConfig(task="humanoid-stand", epsilon_cov_after=20_000)
 
 
 @pytest.mark.slow  # trains
