@@ -3,13 +3,11 @@ run as in the config, and the run's metrics show the bound in force."""
 
 from __future__ import annotations
 
-import sqlite3
-
-import numpy as np
 import pytest
 from pydantic import ValidationError
 from test_smoke import _train
 
+from storage import Store
 from trainer.config import TrainConfig
 
 
@@ -41,14 +39,13 @@ def test_a_run_logs_the_bound_it_used_before_and_after_the_switch(tmp_path):
     )
     assert status == "succeeded"
     assert trainer.learner.duals.epsilon_cov == 1e-3
-    with sqlite3.connect(tmp_path / "anycost.db") as db:
-        blobs = db.execute(
-            "SELECT steps, \"values\" FROM metrics WHERE run_id = ? AND key = 'mpo/epsilon_cov'",
-            (run_id,),
-        ).fetchall()
-    assert blobs, "mpo/epsilon_cov was not logged"
-    steps = np.concatenate([np.frombuffer(s, "<i8") for s, _ in blobs])
-    vals = np.concatenate([np.frombuffer(v, "<f8") for _, v in blobs])
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    try:
+        series = store.read_full(run_id, ["mpo/epsilon_cov"]).get("mpo/epsilon_cov")
+    finally:
+        store.close()
+    assert series is not None, "mpo/epsilon_cov was not logged"
+    steps, vals = series.steps, series.values
     # each point is the mean over its log interval: the one holding step 250 mixes the two
     by_step = dict(zip(steps.tolist(), vals.tolist(), strict=True))
     assert by_step[200] == pytest.approx(1e-5) and by_step[300] == pytest.approx(1e-3)
