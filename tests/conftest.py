@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from sqlalchemy.engine import make_url
 from support.databases import copy_sqlite
+from support.patience import patient
 from support.server import ServerProcess
 
 from storage import Store
@@ -26,6 +27,18 @@ from storage.migrate import upgrade
 
 PG_ENV = "ANYCOST_TEST_POSTGRES_URL"
 PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@127.0.0.1:5432/test)"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """pytest-timeout's limit, from a test's `timeout` marker or the ini file, is a deadline like
+    any other: SLACK times it (support/patience.py says why)."""
+    default = config.getoption("timeout", None) or config.getini("timeout")
+    for item in items:
+        marker = item.get_closest_marker("timeout")
+        kwargs = dict(marker.kwargs) if marker else {}
+        base = marker.args[0] if marker and marker.args else kwargs.pop("timeout", default)
+        if base and float(base) > 0:
+            item.add_marker(pytest.mark.timeout(patient(float(base)), **kwargs), append=False)
 
 
 def _admin_conninfo(url: str) -> str:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from support.patience import patient
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 sys.path.insert(0, str(BENCH))
@@ -93,7 +94,7 @@ def test_steps_to_800_is_the_first_evaluation_at_or_above_it():
 def test_tiny_run_ends_with_the_json_line():
     proc = subprocess.run(
         [sys.executable, SCRIPT, "--steps", "1500", "--eval-every", "500", "--no-sac"],
-        capture_output=True, text=True, timeout=240,
+        capture_output=True, text=True, timeout=patient(240),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     lines = proc.stdout.strip().splitlines()
@@ -144,7 +145,7 @@ def test_sac_peer_reports_curve_points_after_go_and_exits_when_the_bench_goes():
         points = [json.loads(proc.stdout.readline()) for _ in range(2)]
         assert json.loads(proc.stdout.readline()) == {"done": True}
         proc.stdin.close()
-        assert proc.wait(timeout=60) == 0
+        assert proc.wait(timeout=patient(60)) == 0
     assert [p["step"] for p in points] == [500, 1000]
     assert all(len(p["returns"]) == 5 and 0 <= p["return"] < 1000 for p in points)
     # A bench that dies mid-run (its end of the pipe closes) takes SAC with it.
@@ -154,4 +155,4 @@ def test_sac_peer_reports_curve_points_after_go_and_exits_when_the_bench_goes():
         assert json.loads(proc.stdout.readline())["ready"]
         proc.stdin.write("go\n")
         proc.stdin.close()
-        assert proc.wait(timeout=30) != 0
+        assert proc.wait(timeout=patient(30)) != 0

@@ -15,6 +15,7 @@ from typing import Any
 import jsonschema
 import pytest
 import yaml
+from support.patience import patient
 
 from backend import cli
 
@@ -77,7 +78,7 @@ def test_every_anycost_command_is_a_real_subcommand(compose: dict[str, Any]) -> 
 def test_ray_services_run_real_ray_start_options(compose: dict[str, Any]) -> None:
     ray_help = subprocess.run(
         [sys.executable, "-m", "ray.scripts.scripts", "start", "--help"],
-        capture_output=True, text=True, timeout=120, check=True,
+        capture_output=True, text=True, timeout=patient(120), check=True,
     ).stdout  # fmt: skip
     for name in ("ray-head", "ray-worker"):
         svc = compose["services"][name]

@@ -17,6 +17,7 @@ import pytest
 from dashboard_seed import seed_all
 from dashhelpers import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, Dashboard, serve  # noqa: F401
 from support.server import CLIENT_HEADERS
+from support.patience import patient
 
 
 @pytest.fixture(scope="session")
@@ -26,7 +27,7 @@ def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Dashboard]:
         pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
     with serve(tmp_path_factory.mktemp("dashboard") / "data") as url:
         runs = seed_all(url)
-        with httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=10) as api:
+        with httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=patient(10)) as api:
             yield Dashboard(url, api, runs)
 
 
@@ -41,6 +42,7 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> objec
 def page(browser, dashboard: Dashboard, request: pytest.FixtureRequest) -> Iterator[object]:
     """A 1280×800 page; console errors fail the test; a failure saves a screenshot."""
     context = browser.new_context(viewport={"width": 1280, "height": 800}, color_scheme="light")
+    context.set_default_timeout(patient(30_000))
     pg = context.new_page()
     errors: list[str] = []
     pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)

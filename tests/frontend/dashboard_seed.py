@@ -15,6 +15,7 @@ from typing import Any
 
 import httpx
 from support.server import CLIENT_HEADERS
+from support.patience import patient
 
 STEPS = 20_000
 EVAL_EVERY = 2_000
@@ -137,7 +138,7 @@ def create_run(
 def seed_all(base_url: str) -> list[SeededRun]:
     """The standard data set: Table I runs with seeds, velocity runs, and one live run."""
     runs: list[SeededRun] = []
-    with httpx.Client(base_url=base_url, headers=CLIENT_HEADERS, timeout=10) as c:
+    with httpx.Client(base_url=base_url, headers=CLIENT_HEADERS, timeout=patient(10)) as c:
         for seed in range(3):
             runs.append(create_run(c, "cartpole-swingup", "constrained", seed, bound=0.9))
         for seed in range(2):

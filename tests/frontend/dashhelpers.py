@@ -17,6 +17,7 @@ import httpx
 import pytest
 from dashboard_seed import SeededRun
 from support.server import ServerProcess
+from support.patience import patient
 
 DIST = REPO / "frontend" / "dist"
 ARTIFACTS = REPO / "test-artifacts"

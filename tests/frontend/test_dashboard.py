@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from support.patience import patient
 from dashhelpers import Dashboard
 
 # slow: a real `anycost serve` and Chromium
@@ -125,7 +126,7 @@ def test_run_chart_gains_points_live(page, dashboard: Dashboard) -> None:
     # than that would measure the machine's load, not the dashboard).
     page.wait_for_function(
         f"document.querySelector('.chart-card[data-key=\"eval/reward\"]').dataset.points === '{before + 1}'",
-        timeout=5000,
+        timeout=patient(5000),
     )
     elapsed = time.monotonic() - t0
     print(f"live point drawn after {elapsed * 1000:.0f} ms")
@@ -274,7 +275,7 @@ def test_pareto_frontier_hover_click_and_live(page, dashboard: Dashboard) -> Non
     )
     page.wait_for_function(
         f"document.querySelectorAll('.pareto-table tbody tr').length === {len(pts) + 1}",
-        timeout=5000,
+        timeout=patient(5000),
     )
     dashboard.api.post(
         f"/api/runs/{new.id}/metrics",
@@ -286,7 +287,7 @@ def test_pareto_frontier_hover_click_and_live(page, dashboard: Dashboard) -> Non
     page.wait_for_function(
         "() => { const f = [...document.querySelectorAll('.pareto-table tr.frontier')];"
         f" return f.length === 1 && f[0].dataset.runId === '{new.id}'; }}",
-        timeout=5000,
+        timeout=patient(5000),
     )
     pos = page.locator(".pareto-plot").evaluate(
         "el => { const u = el.uplot, r = u.over.getBoundingClientRect();"
@@ -356,6 +357,7 @@ def test_tables_match_store(page, dashboard: Dashboard) -> None:
 
 def test_dark_mode_follows_the_system(browser, dashboard: Dashboard) -> None:
     ctx = browser.new_context(viewport={"width": 1280, "height": 800}, color_scheme="dark")
+    ctx.set_default_timeout(patient(30_000))
     pg = ctx.new_page()
     errors: list[str] = []
     pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
@@ -417,12 +419,12 @@ def test_run_page_drops_points_a_resumed_trainer_rewound(page, dashboard: Dashbo
     card = '.chart-card[data-key="eval/reward"]'
     page.locator(f"{card} canvas").wait_for()
     points = f"document.querySelector('{card}').dataset.points"
-    page.wait_for_function(f"{points} === '10'", timeout=5000)
+    page.wait_for_function(f"{points} === '10'", timeout=patient(5000))
     # the trainer resumed from its checkpoint at step 40: the stream says resync, the page refetches
     res = dashboard.api.post(f"/api/runs/{run['id']}/metrics/rewind", json={"after_step": 40})
     assert res.json() == {"discarded": 5}
-    page.wait_for_function(f"{points} === '5'", timeout=5000)
+    page.wait_for_function(f"{points} === '5'", timeout=patient(5000))
     again = {"eval/reward": {"step": [50], "value": [0.25]}}  # step 50, logged again
     dashboard.api.post(f"/api/runs/{run['id']}/metrics", json=again).raise_for_status()
-    page.wait_for_function(f"{points} === '6'", timeout=5000)
+    page.wait_for_function(f"{points} === '6'", timeout=patient(5000))
     assert page.locator('td[data-latest="reward"]').inner_text() == "0.250"

@@ -14,6 +14,7 @@ import httpx
 import pytest
 from dashhelpers import serve
 from support.server import CLIENT_HEADERS
+from support.patience import patient
 
 # slow: a real `anycost serve`, its trainers and Chromium
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
@@ -33,14 +34,14 @@ TINY = {
     "seq_len": "3",
     "num_samples": "4",
 }
-JOB_START_S = 60  # a trainer process imports torch and MuJoCo first: slow on a busy 2-core box
+JOB_START_S = patient(60)  # a trainer process imports torch and MuJoCo first: slow on a busy 2-core box
 
 
 @pytest.fixture(scope="module")
 def jobs_api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
     with (
         serve(tmp_path_factory.mktemp("jobs") / "data") as url,
-        httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=10) as api,
+        httpx.Client(base_url=url, headers=CLIENT_HEADERS, timeout=patient(10)) as api,
     ):
         yield api
 
@@ -114,7 +115,7 @@ def test_launch_tiny_job_and_watch_it_live(page, jobs_api: httpx.Client) -> None
     assert n >= 2
     page.wait_for_function(
         f"document.querySelector('.chart-card[data-key=\"{key}\"]')?.dataset.points === '{n}'",
-        timeout=5000,
+        timeout=patient(5000),
     )
     assert shown_at_open == 0, "the job had logged before the page opened: nothing was live"
     # The log tail follows the job's log to its last line.
@@ -155,7 +156,7 @@ def test_cancel_running_job_from_the_table(page, jobs_api: httpx.Client) -> None
     page.wait_for_function(
         f"document.querySelector('tr[data-run-id=\"{job['run_id']}\"]')"
         "?.dataset.jobState === 'cancelled'",
-        timeout=40_000,
+        timeout=patient(40_000),
     )
     assert jobs_api.get(f"/api/jobs/{job['id']}").json()["state"] == "cancelled"
     assert row.locator("td[data-col=status]").inner_text() == "cancelled"
@@ -165,7 +166,7 @@ def test_cancel_running_job_from_the_table(page, jobs_api: httpx.Client) -> None
     page.wait_for_function(
         f"['queued', 'running'].includes(document.querySelector('tr[data-run-id=\"{job['run_id']}\"]')"
         "?.dataset.jobState)",
-        timeout=10_000,
+        timeout=patient(10_000),
     )
     assert jobs_api.get(f"/api/jobs/{job['id']}").json()["attempts"] >= 1
     jobs_api.post(f"/api/jobs/{job['id']}/cancel")

@@ -9,6 +9,7 @@ import sys
 import httpx
 import pytest
 from support.paths import REPO
+from support.patience import patient
 
 sys.path.insert(0, str(REPO / "results"))
 
@@ -63,7 +64,7 @@ def test_a_report_without_runs_leaves_the_committed_table_alone(tmp_path):
     proc = subprocess.run(
         [sys.executable, str(REPO / "results" / "table1_cartpole.py"), "--report",
          "--data-dir", str(tmp_path / "empty")],
-        capture_output=True, text=True, timeout=180,
+        capture_output=True, text=True, timeout=patient(180),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "nothing tabulated" in proc.stderr

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from support.patience import patient
+
 RESULTS = Path(__file__).resolve().parents[2] / "results"
 sys.path.insert(0, str(RESULTS))
 
@@ -30,7 +32,7 @@ def test_bad_out_name_and_method_are_one_line_errors(tmp_path):
     ):
         proc = subprocess.run(
             [sys.executable, script, *args, "--data-dir", str(tmp_path), "--report"],
-            capture_output=True, text=True, timeout=60,
+            capture_output=True, text=True, timeout=patient(60),
         )  # fmt: skip
         assert proc.returncode == 2
         assert needle in proc.stderr and "Traceback" not in proc.stderr

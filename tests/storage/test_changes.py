@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from support.patience import patient
+
 from storage import Store
 
 
@@ -108,7 +110,7 @@ def test_a_slower_concurrent_batch_is_not_skipped(store: Store, make_run) -> Non
         time.sleep(0.5)
         first, _, cursors = _drain(store, cursors)  # the live stream polls while A is open
         tx.commit()
-    b.join(timeout=30)
+    b.join(timeout=patient(30))
     assert not b.is_alive()
     rest, _, _ = _drain(store, cursors)
     for part in (first, rest):

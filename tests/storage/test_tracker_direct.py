@@ -9,6 +9,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from support.patience import patient
 
 from storage import Store
 from storage.migrate import upgrade
@@ -95,7 +96,7 @@ def test_flush_interval_sends_without_close(uri: str, tmp_path: Path) -> None:
     tr.log_metrics({"k": 1.0}, step=1)
     store = _store(uri, tmp_path)
     try:
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + patient(10)
         while not store.metric_summary(run) and time.monotonic() < deadline:
             time.sleep(0.05)
         assert store.metric_summary(run)["k"]["count"] == 1
@@ -175,7 +176,7 @@ def test_process_exit_flushes_without_close(uri: str, tmp_path: Path) -> None:
         [sys.executable, "-c", code],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=patient(60),
         cwd=Path(__file__).resolve().parents[2],
     )
     assert out.returncode == 0, out.stderr

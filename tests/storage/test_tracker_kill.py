@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.paths import REPO
+from support.patience import patient
 
 from storage import Store
 
@@ -85,7 +86,7 @@ def test_sigkill_during_logging_loses_and_doubles_nothing(start_server, tmp_path
         time.sleep(2.0)  # the client keeps logging into its buffer and spill file meanwhile
         start_server(port=server.port, data_dir=data_dir)  # same port, same database
 
-        rest, err = client.communicate(timeout=180)
+        rest, err = client.communicate(timeout=patient(180))
         assert client.returncode == 0, err
         assert rest.strip().splitlines()[-1] == "closed 0"
     finally:

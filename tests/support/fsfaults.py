@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
+from support.patience import patient
+
 
 def _mount(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["mount", *args], capture_output=True, text=True, timeout=30)
+    return subprocess.run(["mount", *args], capture_output=True, text=True, timeout=patient(30))
 
 
 class SmallDisk:
@@ -52,4 +54,4 @@ def small_disk(path: Path, size: int = 8 << 20) -> Iterator[SmallDisk]:
     try:
         yield SmallDisk(path, size)
     finally:
-        subprocess.run(["umount", "-l", str(path)], capture_output=True, timeout=30)
+        subprocess.run(["umount", "-l", str(path)], capture_output=True, timeout=patient(30))

@@ -14,6 +14,7 @@ from fastapi.testclient import TestClient
 
 from backend.settings import Settings
 from storage import migrate
+from support.patience import patient
 
 RAY_NETNS_ENV = "ANYCOST_RAY_TEST_INSIDE_NETNS"
 """set (by test_jobs_ray.py) inside the loopback-only namespace that ray_inside_netns.py runs in"""
@@ -50,7 +51,8 @@ def long_job(**overrides: Any) -> dict[str, Any]:
 
 
 def wait_for(predicate: Callable[[], Any], timeout: float, what: str, every: float = 0.3) -> Any:
-    """Poll until `predicate()` is truthy; fail naming `what` after `timeout` seconds."""
+    """Poll until `predicate()` is truthy; fail naming `what` after `patient(timeout)` seconds."""
+    timeout = patient(timeout)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()

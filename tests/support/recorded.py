@@ -13,6 +13,7 @@ import httpx
 from chromium import CHROMIUM, CHROMIUM_ARGS
 
 from storage.tracker import Tracker
+from support.patience import patient
 from trainer.config import TrainConfig
 from trainer.loop import Trainer
 
@@ -77,6 +78,7 @@ def in_browser(fn: Callable[[BrowserPage], None]) -> None:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.set_default_timeout(patient(30_000))
                 bp = BrowserPage(page, [], [])
                 page.on(
                     "console", lambda m: bp.errors.append(m.text) if m.type == "error" else None

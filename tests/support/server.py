@@ -26,6 +26,7 @@ import httpx
 
 from storage.protocol import CLIENT_HEADER
 from support.paths import REPO
+from support.patience import patient
 
 # A developer's own database or token in the environment must not leak into a throwaway server:
 # it would write to their database, or answer 401 to the unauthenticated test clients.
@@ -57,7 +58,9 @@ def free_port() -> int:
 
 def wait_healthy(url: str, proc: subprocess.Popen, log_path: Path, timeout: float) -> None:
     """Poll `url` until it answers 200; RuntimeError (quoting the log's tail) if `proc` exits
-    first or `timeout` seconds pass. The process is left running either way: the caller owns it."""
+    first or `patient(timeout)` seconds pass. The process is left running either way: the caller
+    owns it."""
+    timeout = patient(timeout)
     deadline = time.monotonic() + timeout
     while True:
         if proc.poll() is not None:
@@ -134,7 +137,7 @@ class ServerProcess:
     def client(self) -> httpx.Client:
         """An httpx client on this server, as a first-party client (CLIENT_HEADERS); closed by
         stop() and kill()."""
-        return httpx.Client(base_url=self.url, headers=CLIENT_HEADERS, timeout=30)
+        return httpx.Client(base_url=self.url, headers=CLIENT_HEADERS, timeout=patient(30))
 
     @property
     def database_url(self) -> str:

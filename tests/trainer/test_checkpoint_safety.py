@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from support.patience import patient
 
 from storage.tracker import Tracker
 from trainer.checkpoint import CheckpointError, load_checkpoint
@@ -76,7 +77,7 @@ def test_resume_from_a_planted_checkpoint_exits_2_naming_it(tmp_path):
         [sys.executable, "-m", "trainer", "--task", "cartpole-swingup", "--steps", "300",
          "--policy-hidden", "8", "--critic-hidden", "8", "--run-id", str(run_id), "--resume",
          "--tracking-uri", f"sqlite:///{tmp_path / 'anycost.db'}", "--data-dir", str(tmp_path)],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=patient(120),
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]

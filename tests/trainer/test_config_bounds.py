@@ -14,6 +14,7 @@ import sys
 
 import pytest
 from pydantic import ValidationError
+from support.patience import patient
 from support.server import local_client
 
 from backend.main import create_app
@@ -61,13 +62,19 @@ def test_absurd_values_are_refused_naming_the_field(field: str, value: object) -
 def test_the_cli_says_one_line_and_exits_2() -> None:
     for args in (["--steps", str(10**30)], ["--updates-per-step", "-1"], ["--gamma", "nan"]):
         proc = subprocess.run(
-            [sys.executable, "-m", "trainer", *args], capture_output=True, text=True, timeout=60
+            [sys.executable, "-m", "trainer", *args],
+            capture_output=True,
+            text=True,
+            timeout=patient(60),
         )
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"error: {args[0]}:"), proc.stderr
     help_text = subprocess.run(
-        [sys.executable, "-m", "trainer", "--help"], capture_output=True, text=True, timeout=60
+        [sys.executable, "-m", "trainer", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=patient(60),
     ).stdout
     assert "range > 0, ≤ 10000000000" in " ".join(help_text.split())  # --steps
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 from pydantic import ValidationError
+from support.patience import patient
 from support.server import local_client
 
 from backend.main import create_app
@@ -84,7 +85,7 @@ def test_a_task_whose_cost_needs_the_state_refuses_the_option(tmp_path: Path):
     # The CLI: one line naming the flag, exit 2.
     proc = subprocess.run(
         [sys.executable, "-m", "trainer", "--task", "cheetah-velocity", "--exact-immediate-cost"],
-        capture_output=True, text=True, timeout=60,
+        capture_output=True, text=True, timeout=patient(60),
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from support.patience import patient
 
 from storage.tracker import Tracker
 from trainer.config import METHODS, TrainConfig
@@ -125,7 +126,10 @@ def test_cli_rejects_bad_arguments_with_one_line():
     bad = (["--task", "nope"], ["--method", "fixed-penalty"], ["--steps", "0"], ["--compile", "x"])
     for argv in bad:
         proc = subprocess.run(
-            [sys.executable, "-m", "trainer", *argv], capture_output=True, text=True, timeout=60
+            [sys.executable, "-m", "trainer", *argv],
+            capture_output=True,
+            text=True,
+            timeout=patient(60),
         )
         assert proc.returncode == 2
         lines = proc.stderr.strip().splitlines()
@@ -138,7 +142,7 @@ def test_compile_on_without_a_cpp_compiler_is_a_one_line_error(tmp_path):
     env = {**os.environ, "PATH": str(tmp_path)}
     proc = subprocess.run(
         [sys.executable, "-m", "trainer", "--compile", "on", "--data-dir", str(tmp_path)],
-        capture_output=True, text=True, timeout=120, env=env,
+        capture_output=True, text=True, timeout=patient(120), env=env,
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.strip() == (

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from support.patience import patient
 from test_smoke import FAST
 
 from backend.jobs.command import config_args
@@ -69,7 +70,7 @@ def test_two_sigterms_10_ms_apart_still_end_with_a_checkpoint(tmp_path: Path) ->
         proc.send_signal(signal.SIGTERM)
         time.sleep(0.01)
         proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=60)
+        out, _ = proc.communicate(timeout=patient(60))
     finally:
         proc.kill()
     assert proc.returncode == 0, out
@@ -92,7 +93,7 @@ def test_ctrl_c_twice_quits_without_waiting_for_the_checkpoint(tmp_path: Path) -
         proc.send_signal(signal.SIGINT)
         _read_until(proc, lambda line: line.startswith("stopping (SIGINT)"))
         proc.send_signal(signal.SIGINT)  # while it writes the checkpoint
-        out, _ = proc.communicate(timeout=60)
+        out, _ = proc.communicate(timeout=patient(60))
     finally:
         proc.kill()
     assert proc.returncode == 130, out
@@ -113,7 +114,7 @@ def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
         _read_until(first, lambda line: line.startswith("step 220/"))
         # Kill it once the tracker (it writes once a second) stored two intervals past the last
         # checkpoint: the next checkpoint is 160 steps away, far more than the poll's latency.
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + patient(60)
         while time.monotonic() < deadline:
             ((stored,),) = _query(data, "SELECT max(step_max) FROM metrics")
             ((ckpt,),) = _query(data, "SELECT max(step) FROM artifacts WHERE kind = 'checkpoint'")
@@ -130,7 +131,7 @@ def test_a_trainer_killed_past_its_checkpoint_resumes_without_duplicate_points(
 
     end = ckpt + 100  # the resumed attempt's last step, where it evaluates once
     second = _trainer(data, "--run-id", "1", "--resume", steps=end, eval_every=end, **config)
-    out, _ = second.communicate(timeout=100)
+    out, _ = second.communicate(timeout=patient(100))
     assert second.returncode == 0, out
     assert f"resumed from checkpoints/step_{ckpt}.pt at step {ckpt}; discarded" in out
     assert f"succeeded at step {end}" in out

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from dm_control import suite
 from dm_control.suite import cartpole, humanoid
+from support.patience import patient
 
 from trainer.task_specs import TASK_SPECS, get_spec
 from trainer.tasks import make_env
@@ -110,7 +111,9 @@ def test_unknown_task_lists_known_names():
 
 def _fresh_python(*args: str) -> subprocess.CompletedProcess:
     """A new interpreter (what a trainer or the backend starts as), so sys.modules is its own."""
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, timeout=patient(120)
+    )
 
 
 def test_task_specs_import_without_heavy_dependencies():

@@ -7,6 +7,7 @@ import sys
 
 from fastapi.testclient import TestClient
 from support.paths import REPO
+from support.patience import patient
 from support.server import local_client
 
 from backend.main import create_app
@@ -70,7 +71,7 @@ def test_backend_never_imports_torch() -> None:
         "from backend.api import api_router\n"
         "assert 'torch' not in sys.modules, 'backend imported torch'\n"
     )
-    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, timeout=60)
+    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, timeout=patient(60))
 
 
 def test_experiments_create_and_list(client: TestClient) -> None:

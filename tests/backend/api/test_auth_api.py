@@ -9,6 +9,7 @@ from collections.abc import Callable, Iterator
 import httpx
 import pytest
 from fastapi.testclient import TestClient
+from support.patience import patient
 from support.server import ServerProcess, local_client
 
 from backend.main import create_app
@@ -107,8 +108,10 @@ def test_live_stream_needs_the_token_with_auth_all(tmp_path) -> None:
     """SSE goes through the same check (a real server: the stream never ends by itself)."""
     server = ServerProcess.start(tmp_path / "data", env={"ANYCOST_API_TOKEN": TOKEN}, timeout=30)
     try:
-        assert httpx.get(f"{server.url}/api/stream", timeout=10).status_code == 401
-        with httpx.stream("GET", f"{server.url}/api/stream", headers=GOOD, timeout=10) as r:
+        assert httpx.get(f"{server.url}/api/stream", timeout=patient(10)).status_code == 401
+        with httpx.stream(
+            "GET", f"{server.url}/api/stream", headers=GOOD, timeout=patient(10)
+        ) as r:
             assert r.status_code == 200
             assert r.headers["content-type"].startswith("text/event-stream")
     finally:

@@ -12,6 +12,7 @@ from typing import Any
 
 import httpx
 import pytest
+from support.patience import patient
 
 pytestmark = pytest.mark.slow  # a real `anycost serve` and 8 writer processes
 
@@ -28,7 +29,7 @@ shared, index, batches, points = int(shared), int(index), int(batches), int(poin
 while not os.path.exists(go):
     time.sleep(0.005)
 failures = []
-with httpx.Client(base_url=url, timeout=120) as c:
+with httpx.Client(base_url=url, timeout=patient(120)) as c:
     r = c.post("/api/runs", json={"experiment": "concurrency", "name": f"worker-{index}"})
     if r.status_code != 201:
         failures.append([r.status_code, r.text])
@@ -73,7 +74,7 @@ def test_eight_writers_lose_nothing(live_server: Any, tmp_path: Path) -> None:
     go.touch()
     results = []
     for p in procs:
-        out, _ = p.communicate(timeout=240)
+        out, _ = p.communicate(timeout=patient(240))
         assert p.returncode == 0
         results.append(json.loads(out.strip().splitlines()[-1]))
 
@@ -85,7 +86,7 @@ def test_eight_writers_lose_nothing(live_server: Any, tmp_path: Path) -> None:
         r = httpx.get(
             f"{url}/api/runs/{run_id}/metrics",
             params={"keys": key, "max_points": 1_000_000},
-            timeout=60,
+            timeout=patient(60),
         )
         s = r.json()["series"][key]
         assert s["downsampled"] is False

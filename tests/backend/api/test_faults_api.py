@@ -17,6 +17,7 @@ import uvicorn
 from fastapi.testclient import TestClient
 from sqlalchemy import update
 from support.fsfaults import SmallDisk, small_disk
+from support.patience import patient
 from support.server import free_port
 
 from backend.main import create_app
@@ -144,7 +145,7 @@ def test_an_unhandled_error_is_a_500_and_the_connection_survives(settings: Setti
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + patient(30)
         while not server.started:
             assert time.monotonic() < deadline and thread.is_alive(), "server did not start"
             time.sleep(0.05)
@@ -164,4 +165,4 @@ def test_an_unhandled_error_is_a_500_and_the_connection_survives(settings: Setti
         assert len(seen) == 1, seen  # all three on one keep-alive connection
     finally:
         server.should_exit = True
-        thread.join(timeout=10)
+        thread.join(timeout=patient(10))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from support.paths import REPO
+from support.patience import patient
 
 pytestmark = pytest.mark.slow  # every test runs the `anycost` command in a process of its own
 
@@ -20,7 +21,7 @@ def anycost(*args: str, env: dict[str, str] | None = None) -> subprocess.Complet
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=patient(120),
         env=env,
     )
 

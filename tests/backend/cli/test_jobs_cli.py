@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from support.jobs import tiny, wait_for
 from support.paths import REPO
+from support.patience import patient
 from support.server import ServerProcess
 
 from backend.jobs.command import config_args
@@ -59,7 +60,9 @@ def test_worker_runs_what_submit_and_sweep_queue(tmp_path: Path) -> None:
             cwd=REPO, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "ANYCOST_SCHEDULER_POLL_INTERVAL": "0.3"},
         )  # fmt: skip
         wait_for(lambda: "anycost worker" in (tmp_path / "worker.log").read_text(), 30, "the worker to start")  # fmt: skip
-        done = anycost("submit", "--server", url, "--wait", *config_args(tiny()), timeout=240)
+        done = anycost(
+            "submit", "--server", url, "--wait", *config_args(tiny()), timeout=patient(240)
+        )
         assert done.returncode == 0, done.stdout + done.stderr
         lines = done.stdout.strip().splitlines()
         assert lines[0].startswith("job 3 queued (run 3): cartpole-swingup constrained seed 0")

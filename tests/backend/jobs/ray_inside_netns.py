@@ -16,6 +16,7 @@ import pytest
 from fastapi.testclient import TestClient
 from support.jobs import RAY_NETNS_ENV as INNER
 from support.jobs import job_of, long_job, tiny, wait_for, wait_state, wait_step
+from support.patience import patient
 
 DASHBOARD_PORT = 8266
 GCS_PORT = 6380  # below Ray's worker port range (10002–19999)
@@ -31,14 +32,14 @@ def ray_head(tmp_path: Path) -> Iterator[str]:
         [*ray, "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(GCS_PORT),
          "--dashboard-host", "127.0.0.1", "--dashboard-port", str(DASHBOARD_PORT),
          "--num-cpus", "2", "--num-gpus", "0", "--disable-usage-stats", "--temp-dir", str(temp)],
-        capture_output=True, text=True, timeout=180,
+        capture_output=True, text=True, timeout=patient(180),
     )  # fmt: skip
     if start.returncode != 0:
         pytest.skip(f"`ray start --head` failed: {(start.stdout + start.stderr)[-800:]}")
     try:
         yield f"http://127.0.0.1:{DASHBOARD_PORT}"
     finally:
-        subprocess.run([*ray, "stop", "--force"], capture_output=True, timeout=120)
+        subprocess.run([*ray, "stop", "--force"], capture_output=True, timeout=patient(120))
         shutil.rmtree(temp, ignore_errors=True)
 
 

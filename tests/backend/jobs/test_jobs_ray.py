@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from support.jobs import RAY_NETNS_ENV as INNER
 from support.paths import REPO
+from support.patience import patient
 
 pytestmark = pytest.mark.slow  # a Ray head, a backend and trainers
 
@@ -44,7 +45,7 @@ def test_ray_executor(tmp_path: Path) -> None:
     try:
         done = subprocess.run(
             ["unshare", "-n", "bash", "-c", script], cwd=REPO, env=env, capture_output=True,
-            text=True, timeout=450,
+            text=True, timeout=patient(450),
         )  # fmt: skip
     except subprocess.TimeoutExpired as e:
         pytest.fail(f"the Ray test did not finish in time:\n{e.stdout}")

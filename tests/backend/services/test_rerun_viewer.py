@@ -4,8 +4,8 @@ run page links to it and shows the λ heatmaps with a slider."""
 
 from __future__ import annotations
 
-import httpx
 import pytest
+from support import patience
 from support.recorded import BrowserPage, RecordedRun, in_browser
 from support.server import ServerProcess
 
@@ -13,7 +13,7 @@ pytestmark = pytest.mark.slow  # `anycost serve` and Chromium
 
 
 def _listing(recording_server: ServerProcess, run_id: int) -> dict:
-    return httpx.get(f"{recording_server.url}/api/rerun/runs/{run_id}/recordings").json()
+    return patience.get(f"{recording_server.url}/api/rerun/runs/{run_id}/recordings").json()
 
 
 def test_viewer_opens_a_recording_from_the_backend(
@@ -27,10 +27,12 @@ def test_viewer_opens_a_recording_from_the_backend(
 
     def check(b: BrowserPage) -> None:
         pg = b.page
-        with pg.expect_response(lambda r: r.url == rollout["url"], timeout=120_000) as resp:
-            pg.goto(rollout["viewer_url"], wait_until="load", timeout=120_000)
+        with pg.expect_response(
+            lambda r: r.url == rollout["url"], timeout=patience.patient(120_000)
+        ) as resp:
+            pg.goto(rollout["viewer_url"], wait_until="load", timeout=patience.patient(120_000))
         assert resp.value.status == 200
-        pg.wait_for_selector("#the_canvas_id.visible", timeout=60_000)
+        pg.wait_for_selector("#the_canvas_id.visible", timeout=patience.patient(60_000))
         pg.wait_for_timeout(4000)  # let it decode and draw the recording
         assert "crashed" not in (pg.text_content("#center_text") or "")
         assert not b.errors, f"console errors: {b.errors}"

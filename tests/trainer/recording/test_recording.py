@@ -9,11 +9,11 @@ from collections import defaultdict
 from pathlib import Path
 from urllib.parse import quote
 
-import httpx
 import mujoco
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
+from support import patience
 from support.paths import REPO
 from support.recorded import HEATMAP_SHAPE, RecordedRun
 from support.server import ServerProcess
@@ -28,7 +28,7 @@ RERUN_CLI = REPO / ".venv" / "bin" / "rerun"
 
 
 def _download(recording_server: ServerProcess, run_id: int, path: str, dest: Path) -> Path:
-    r = httpx.get(f"{recording_server.url}/api/rerun/runs/{run_id}/rrd/{path}", timeout=30)
+    r = patience.get(f"{recording_server.url}/api/rerun/runs/{run_id}/rrd/{path}")
     r.raise_for_status()
     out = dest / Path(path).name
     out.write_bytes(r.content)
@@ -148,7 +148,7 @@ def test_states_npz_replays_to_the_recorded_poses(
     art = next(
         a for a in recorded.files("rollout-states") if a["step"] == rollout["artifact"]["step"]
     )
-    r = httpx.get(f"{recording_server.url}/api/runs/{recorded.run_id}/files/{art['path']}")
+    r = patience.get(f"{recording_server.url}/api/runs/{recorded.run_id}/files/{art['path']}")
     (tmp_path / "s.npz").write_bytes(r.content)
     states = np.load(tmp_path / "s.npz")
     n = rollout["artifact"]["metadata"]["episode_steps"]
@@ -190,7 +190,7 @@ def test_states_npz_replays_to_the_recorded_poses(
 
 def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, recording_server):
     art = recorded.files("lambda-heatmap")[-1]
-    png = httpx.get(
+    png = patience.get(
         f"{recording_server.url}/api/runs/{recorded.run_id}/files/{art['path']}"
     ).content
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
@@ -205,45 +205,50 @@ def test_heatmap_png_has_the_configured_grid(recorded: RecordedRun, recording_se
 
 
 def test_recordings_listing_and_rrd_headers(recorded: RecordedRun, recording_server: ServerProcess):
-    body = httpx.get(f"{recording_server.url}/api/rerun/runs/{recorded.run_id}/recordings").json()
+    body = patience.get(
+        f"{recording_server.url}/api/rerun/runs/{recorded.run_id}/recordings"
+    ).json()
     kinds = [r["kind"] for r in body["recordings"]]
     assert kinds.count("rerun-rollout") == 2 and kinds.count("rerun-training") == 1
     assert len(body["heatmaps"]) == 2 and body["live_url"] is None  # the run has ended
     rec = body["recordings"][0]
     assert rec["viewer_url"].startswith(f"{recording_server.url}/api/rerun/viewer/?")
     assert rec["viewer_url"].endswith("url=" + quote(rec["url"], safe=""))
-    r = httpx.get(rec["url"])
+    r = patience.get(rec["url"])
     assert r.status_code == 200 and r.headers["access-control-allow-origin"] == "*"
     assert r.headers["content-type"] == "application/octet-stream"
 
 
 def test_bad_requests_get_clear_errors(recorded: RecordedRun, recording_server: ServerProcess):
     api = f"{recording_server.url}/api/rerun"
-    assert httpx.get(f"{api}/runs/999999/recordings").status_code == 404
-    r = httpx.get(f"{api}/runs/{recorded.run_id}/rrd/rerun/rollout_step_150.npz")
+    assert patience.get(f"{api}/runs/999999/recordings").status_code == 404
+    r = patience.get(f"{api}/runs/{recorded.run_id}/rrd/rerun/rollout_step_150.npz")
     assert r.status_code == 422 and ".rrd" in r.text
-    assert httpx.get(f"{api}/runs/{recorded.run_id}/rrd/..%2F..%2Fx.rrd").status_code in (400, 404)
-    assert httpx.get(f"{api}/experiments/999999/pareto.rrd").status_code == 404
-    r = httpx.get(f"{api}/sweeps/999999/pareto.rrd")
+    assert patience.get(f"{api}/runs/{recorded.run_id}/rrd/..%2F..%2Fx.rrd").status_code in (
+        400,
+        404,
+    )
+    assert patience.get(f"{api}/experiments/999999/pareto.rrd").status_code == 404
+    r = patience.get(f"{api}/sweeps/999999/pareto.rrd")
     assert r.status_code == 404 and "no runs" in r.text
-    assert httpx.get(f"{api}/viewer/secrets.txt").status_code == 404
+    assert patience.get(f"{api}/viewer/secrets.txt").status_code == 404
 
 
 def test_pareto_recording_has_a_point_per_run_and_evaluation(
     recorded: RecordedRun, recording_server, tmp_path
 ):
-    run = httpx.get(f"{recording_server.url}/api/runs/{recorded.run_id}").json()
+    run = patience.get(f"{recording_server.url}/api/runs/{recorded.run_id}").json()
     url = f"{recording_server.url}/api/rerun/experiments/{run['experiment_id']}/pareto.rrd"
-    listing = httpx.get(
+    listing = patience.get(
         f"{recording_server.url}/api/rerun/runs/{recorded.run_id}/recordings"
     ).json()
     assert listing["pareto_viewer_url"].endswith("url=" + quote(url, safe=""))
-    r = httpx.get(url)
+    r = patience.get(url)
     assert r.status_code == 200, r.text
     (tmp_path / "p.rrd").write_bytes(r.content)
     ents = _entities(tmp_path / "p.rrd")
     pts = ents[f"/pareto/runs/{recorded.run_id}"]
-    evals = httpx.get(
+    evals = patience.get(
         f"{recording_server.url}/api/runs/{recorded.run_id}/metrics", params={"keys": "eval/reward"}
     ).json()
     n_evals = len(set(evals["series"]["eval/reward"]["step"]))

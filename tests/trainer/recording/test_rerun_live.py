@@ -7,8 +7,8 @@ import io
 import re
 import socket
 
-import httpx
 import pytest
+from support import patience
 from support.recorded import FAST
 from support.server import ServerProcess
 
@@ -41,7 +41,7 @@ def test_live_stream_url_is_loopback_and_listed_while_running(
         assert _accepts("127.0.0.1", port)
         # bound to 127.0.0.1 only: another loopback address (reached if bound to all) is refused
         assert not _accepts("127.0.0.2", port)
-        body = httpx.get(
+        body = patience.get(
             f"{recording_server.url}/api/rerun/runs/{tracker.run_id}/recordings"
         ).json()
         assert body["live_url"] == rec.live_url
@@ -52,5 +52,5 @@ def test_live_stream_url_is_loopback_and_listed_while_running(
         rec.close()
         tracker.set_status("cancelled")
         tracker.close()
-    body = httpx.get(f"{recording_server.url}/api/rerun/runs/{tracker.run_id}/recordings").json()
+    body = patience.get(f"{recording_server.url}/api/rerun/runs/{tracker.run_id}/recordings").json()
     assert body["live_url"] is None  # not running any more

@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 from support.paths import REPO
+from support.patience import patient
 from viewer_helpers import viewer_command
 
 # Small networks so training takes seconds; evaluations every 150 steps give two Pareto points.
@@ -67,7 +68,7 @@ class RunningViewer:
     proc: subprocess.Popen
 
     def state(self) -> dict:
-        return httpx.get(self.state_url, timeout=10).json()
+        return httpx.get(self.state_url, timeout=patient(10)).json()
 
 
 @pytest.fixture
@@ -84,7 +85,7 @@ def start_viewer_at(tmp_path: Path) -> Iterator[Callable[..., tuple[RunningViewe
                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             )  # fmt: skip
         procs.append(proc)
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + patient(90)
         while time.monotonic() < deadline:
             lines = log.read_text(errors="replace").splitlines()
             urls = {ln.split(" ")[0]: ln.split(" ")[1] for ln in lines
@@ -114,6 +115,7 @@ def start_viewer(viewer_data: ViewerData, start_viewer_at) -> Callable[..., Runn
 @pytest.fixture
 def page(browser) -> Iterator[object]:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
+    context.set_default_timeout(patient(30_000))
     pg = context.new_page()
     yield pg
     context.close()

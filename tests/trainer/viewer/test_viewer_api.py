@@ -6,6 +6,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from support.patience import patient
 from support.server import local_client
 
 from backend.main import create_app
@@ -46,9 +47,9 @@ def test_start_list_limit_and_stop_a_viewer(api, viewer_data):
     assert r.status_code == 201, r.text
     viewer = r.json()
     assert viewer["url"].startswith("http://127.0.0.1:") and viewer["ready"]
-    page = httpx.get(viewer["url"], timeout=10)
+    page = httpx.get(viewer["url"], timeout=patient(10))
     assert page.status_code == 200 and "<html" in page.text.lower()
-    assert httpx.get(viewer["state_url"], timeout=10).json()["mode"] == "replay"
+    assert httpx.get(viewer["state_url"], timeout=patient(10)).json()["mode"] == "replay"
     listed = api.get("/api/viewers").json()
     assert [v["id"] for v in listed["data"]] == [viewer["id"]]
 

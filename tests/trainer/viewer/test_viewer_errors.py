@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 
 import pytest
+from support.patience import patient
 from viewer_helpers import viewer_command
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]  # viewer processes
@@ -15,7 +16,7 @@ def _run(viewer_data, *args: str) -> subprocess.CompletedProcess:
         viewer_command(viewer_data.db_url, viewer_data.data_dir, *args),
         capture_output=True,
         text=True,
-        timeout=90,
+        timeout=patient(90),
     )
 
 
@@ -47,6 +48,9 @@ def test_anycost_view_runs_the_viewer_cli(viewer_data):
     # `anycost view …` execs `python -m trainer.viewer …`: same errors, same exit code.
     cmd = viewer_command(viewer_data.db_url, viewer_data.data_dir, "--run", "9999")
     proc = subprocess.run(
-        [cmd[0], "-m", "backend.cli", "view", *cmd[3:]], capture_output=True, text=True, timeout=90
+        [cmd[0], "-m", "backend.cli", "view", *cmd[3:]],
+        capture_output=True,
+        text=True,
+        timeout=patient(90),
     )
     assert proc.returncode == 2 and "error: run 9999 not found" in proc.stderr, proc.stderr

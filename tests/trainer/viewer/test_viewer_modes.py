@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import viser
+from support.patience import patient
 
 from storage.tracker import Tracker
 from trainer.config import TrainConfig
@@ -90,5 +91,5 @@ def test_replay_without_a_recorded_rollout_records_one(cartpole, start_viewer_at
 def test_a_viewer_without_a_browser_stops_itself(cartpole, start_viewer_at):
     d, run_id, _ = cartpole
     viewer, log = start_viewer_at(d, "--run", str(run_id), "--mode", "live", "--idle-timeout", "2")
-    assert viewer.proc.wait(timeout=60) == 0
+    assert viewer.proc.wait(timeout=patient(60)) == 0
     assert "no browser for 2 s: stopping" in log()

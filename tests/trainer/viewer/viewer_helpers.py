@@ -7,6 +7,7 @@ import sys
 
 import mujoco
 import numpy as np
+from support.patience import patient
 
 SCENE_NODES_JS = """() => {
   const m = window.__viserMutable;
@@ -30,7 +31,7 @@ def open_viewer(page, url: str, n_nodes: int) -> dict[str, list[float]]:
     page.wait_for_function(
         f"() => {{ const f = ({SCENE_NODES_JS}); const n = f(); "
         f"return n && Object.keys(n).length >= {n_nodes}; }}",
-        timeout=60_000,
+        timeout=patient(60_000),
     )
     return scene_nodes(page)
 
