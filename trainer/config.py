@@ -21,7 +21,7 @@ from pydantic import (
 )
 
 from storage.limits import INT32_MAX
-from trainer.task_specs import TASK_SPECS, TaskSpec, get_spec
+from trainer.task_specs import TASK_SPECS, HeatmapDim, TaskSpec, get_spec
 
 METHODS = (
     "constrained",
@@ -371,6 +371,11 @@ class TrainConfig(BaseModel):
     def conditional(self) -> bool:
         """True when the policy, critic and λ see a per-episode goal z (Sec. III-D)."""
         return self.target_range is not None
+
+    @property
+    def heatmap_axes(self) -> tuple[HeatmapDim, HeatmapDim] | None:
+        """The two axes this run's λ(s) heatmaps sweep (TaskSpec.heatmap_axes)."""
+        return self.spec.heatmap_axes(self.conditional)
 
     @property
     def lambda_max(self) -> float:

@@ -1,9 +1,11 @@
 """Evaluation as in the paper: the executed (sampled) policy and, beside it, the policy mean.
 
 For every protocol: average per-step task reward and penalty (sum of the costs) over the full
-episode and over its last half (Table I); for velocity tasks the per-step velocity overshoot,
-actual − target, with the first 100 ms left out (Table II); for conditional policies all of it
-for each target of a grid over the training range (Table III), plus the mean over the grid.
+episode and over its last half (Table I). For velocity tasks, Tables II and III's cells with the
+first 100 ms left out ("to disregard transient behavior when starting from a stand-still"): the
+per-step velocity overshoot, actual − target; the per-step penalty (`penalty_settled`); and the
+actual velocity, which Table II reports in its unbounded (∞) row. For conditional policies all
+of it for each target of a grid over the training range (Table III), plus the mean over the grid.
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ def run_episode(
         observer.start(env, step)
     if probe is not None:
         probe.start(step)
-    rewards, penalties, overshoot = [], [], []
+    rewards, penalties = [], []
+    velocities, targets = [], []  # velocity tasks, after the first 100 ms
     skip = math.ceil(0.1 / env.spec.control_timestep - 1e-9)  # first 100 ms left out
     while not step.last and (max_steps is None or len(rewards) < max_steps):
         action, _ = policy.act(step.obs, env.goal, sample=sample)
@@ -61,7 +64,8 @@ def run_episode(
         rewards.append(step.info.get("task_reward", step.reward))
         penalties.append(float(step.costs.sum()))
         if env.spec.velocity_task and len(rewards) > skip:
-            overshoot.append(step.info["velocity"] - step.info["target"])
+            velocities.append(step.info["velocity"])
+            targets.append(step.info["target"])
     if probe is not None:
         probe.finish()
     half = len(rewards) // 2
@@ -71,8 +75,12 @@ def run_episode(
         "penalty_full": float(np.mean(penalties)),
         "penalty_last_half": float(np.mean(penalties[half:])),
     }
-    if env.spec.velocity_task:
-        out["overshoot"] = float(np.mean(overshoot)) if overshoot else 0.0
+    if env.spec.velocity_task and velocities:
+        out["overshoot"] = float(np.mean(np.subtract(velocities, targets)))
+        out["velocity"] = float(np.mean(velocities))
+        out["penalty_settled"] = float(np.mean(penalties[skip:]))
+    elif env.spec.velocity_task:  # an episode cut shorter than 100 ms: nothing settled to score
+        out.update(overshoot=0.0, velocity=0.0, penalty_settled=0.0)
     return out
 
 

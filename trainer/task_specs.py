@@ -106,6 +106,8 @@ class TaskSpec:
     """seconds per agent step"""
     heatmap: tuple[HeatmapDim, HeatmapDim]
     """the two axes of λ(s) heatmaps"""
+    heatmap_fixed_target: tuple[HeatmapDim, HeatmapDim] | None = None
+    """a velocity task's axes for a run with one fixed target, which has no goal z to sweep"""
 
     def __post_init__(self) -> None:
         lo, hi = self.reward_range
@@ -119,6 +121,14 @@ class TaskSpec:
             )
         if len(self.cost_names) != len(self.cost_units):
             raise ValueError(f"{self.name}: one unit per cost name")
+
+    def heatmap_axes(self, conditional: bool) -> tuple[HeatmapDim, HeatmapDim] | None:
+        """The λ(s) heatmap's two axes for a run with a goal input (`conditional`) or without
+        one: a goal axis needs the goal, so a fixed-target run sweeps `heatmap_fixed_target`
+        instead. None where the run has no axes to sweep."""
+        if conditional or all(d.kind != "goal" for d in self.heatmap):
+            return self.heatmap
+        return self.heatmap_fixed_target
 
     @property
     def episode_seconds(self) -> float:
@@ -204,6 +214,12 @@ TASK_SPECS: dict[str, TaskSpec] = {
             heatmap=(
                 HeatmapDim("torso forward velocity [m/s]", 8, -0.5, 2.0),
                 HeatmapDim("target velocity z [m/s]", GOAL_INDEX, 0.0, 1.0, kind="goal"),
+            ),
+            # One fixed target: λ(s) against the speed and the torso's pitch, the state that
+            # decides whether the next strides keep the speed (a pitched torso is a stumble).
+            heatmap_fixed_target=(
+                HeatmapDim("torso forward velocity [m/s]", 8, -0.5, 3.5),
+                HeatmapDim("torso pitch (rooty) [rad]", 1, -1.0, 1.0),
             ),
         ),
     )

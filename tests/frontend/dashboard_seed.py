@@ -53,8 +53,10 @@ def _final_values(task: str, method: str, seed: int, alpha: float | None) -> dic
         "eval/sampled/reward_last_half": min(r + 0.1, 1.0),
         "eval/sampled/penalty_last_half": p / 2,
     }
-    if task == "cheetah-velocity":
+    if task == "cheetah-velocity":  # Tables II/III's cells leave the first 100 ms out
         out["eval/sampled/overshoot"] = (0.02 if method == "constrained" else 0.1) + 0.01 * seed
+        out["eval/sampled/velocity"] = out["eval/sampled/overshoot"] + 0.1
+        out["eval/sampled/penalty_settled"] = p * 0.9
     out["eval/reward"] = out["eval/sampled/reward_full"]
     out["eval/penalty"] = out["eval/sampled/penalty_full"]
     return out
@@ -125,7 +127,8 @@ def create_run(
             for z, (ov, pen) in {"0": (0.01, 80.0), "0.5": (0.04 + 0.01 * seed, 300.0)}.items():
                 for key, v in (
                     (f"eval/sampled/z={z}/overshoot", ov),
-                    (f"eval/sampled/z={z}/penalty_full", pen),
+                    (f"eval/sampled/z={z}/penalty_full", pen + 20.0),
+                    (f"eval/sampled/z={z}/penalty_settled", pen),
                 ):
                     body[key] = {"step": [STEPS], "value": [v], "wall_time": [time.time()]}
                     run.final[key] = v
@@ -152,6 +155,8 @@ def seed_all(base_url: str) -> list[SeededRun]:
             runs.append(
                 create_run(c, "cheetah-velocity", "constrained", seed, bound=0.1, target=0.1)
             )
+        # Table II's unbounded row: the fixed penalty on the raw velocity
+        runs.append(create_run(c, "cheetah-velocity", "fixed-penalty", 0, alpha=0.001, target=0.1))
         runs.append(create_run(c, "cheetah-velocity", "constrained", 0, target_range=(0.0, 0.5)))
         runs.append(create_run(c, "humanoid-stand", "constrained", 0, bound=0.9, status="running"))
     return runs

@@ -339,13 +339,21 @@ def test_tables_match_store(page, dashboard: Dashboard) -> None:
         mean_of(clipped, "eval/sampled/overshoot")
     )
     assert float(cell.get_attribute("data-penalty")) == pytest.approx(
-        mean_of(clipped, "eval/sampled/penalty_full")
+        mean_of(clipped, "eval/sampled/penalty_settled")
+    )
+    # Its unbounded row (∞, the fixed penalty) reports the actual velocity, not v − target.
+    unbounded = [
+        r for r in done if r["task"] == "cheetah-velocity" and r["method"] == "fixed-penalty"
+    ]
+    cell = page.locator('#table2 tr[data-row="∞"] td[data-col="alpha=0.001"]')
+    assert float(cell.get_attribute("data-delta")) == pytest.approx(
+        mean_of(unbounded, "eval/sampled/velocity")
     )
     # Table III: the conditional run's per-target evaluation.
     cond = [r for r in done if r["config"].get("target_range")]
     cell = page.locator('#table3 tr[data-row="0.5"] td[data-col="constrained"]')
     assert float(cell.get_attribute("data-penalty")) == pytest.approx(
-        mean_of(cond, "eval/sampled/z=0.5/penalty_full")
+        mean_of(cond, "eval/sampled/z=0.5/penalty_settled")
     )
 
     # CSV export of Table I.

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from support.patience import patient
 
+from storage import Store
 from storage.tracker import Tracker
 from trainer.config import METHODS, TrainConfig
 from trainer.loop import Trainer
@@ -35,6 +36,7 @@ LAGRANGE_KEYS = {
     "lagrange/lambda_mean", "lagrange/lambda_std", "lagrange/lambda_min", "lagrange/lambda_max",
     "lagrange/frac_at_max", "lagrange/frac_at_min", "lagrange/margin_mean",
 }  # fmt: skip
+VELOCITY_CELLS = ("overshoot", "velocity", "penalty_settled")  # Tables II and III
 
 
 def _tracker(tmp_path: Path) -> Tracker:
@@ -75,24 +77,47 @@ SMOKE_CASES = [(SMOKE_TASK, m) for m in METHODS] + [
 @pytest.mark.parametrize(("task", "method"), SMOKE_CASES, ids=[f"{t}-{m}" for t, m in SMOKE_CASES])
 def test_every_task_and_method_trains_and_logs(tmp_path, task, method):
     extra = {"alpha": 1e-2} if "penalty" in method else {}
-    run_id, status, trainer, out = _train(tmp_path, task=task, method=method, **extra)
+    # the paper's method records its rollouts and λ heatmaps on every task
+    record = method == SMOKE_METHOD
+    run_id, status, trainer, out = _train(
+        tmp_path, task=task, method=method, record_rollouts=record, **extra
+    )
     assert status == "succeeded"
     assert trainer.env_steps == 300 and trainer.learner.updates > 0
     keys = _latest(tmp_path, run_id)
     expected = COMMON_KEYS | (LAGRANGE_KEYS if method.startswith("constrained") else set())
     if TASK_SPECS[task].velocity_task:
-        expected.add("eval/sampled/overshoot")
+        expected |= {f"eval/{p}/{k}" for p in ("sampled", "mean") for k in VELOCITY_CELLS}
     assert expected <= keys.keys(), expected - keys.keys()
     assert keys["eval/sampled/reward_full"] == 300
     assert "step 300/300" in out and "ETA" in out
+    if record:  # a fixed-target velocity run too: its heatmap sweeps axes of its own
+        _assert_heatmap_over(tmp_path, run_id, TASK_SPECS[task].heatmap_axes(conditional=False))
+
+
+def _assert_heatmap_over(tmp_path: Path, run_id: int, axes) -> None:
+    """The run's last λ heatmap artifact is labelled with `axes`, beside its rollout."""
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    try:
+        arts = store.list_artifacts(run_id)
+    finally:
+        store.close()
+    assert any(a.kind == "rerun-rollout" for a in arts), [a.kind for a in arts]
+    heatmaps = [a for a in arts if a.kind == "lambda-heatmap"]
+    assert heatmaps, "no λ heatmap recorded"
+    meta = heatmaps[-1].metadata
+    assert (meta["x"]["name"], meta["y"]["name"]) == (axes[0].name, axes[1].name)
 
 
 @pytest.mark.slow  # trains
 def test_conditional_velocity_run_logs_each_target(tmp_path):
-    run_id, status, _, _ = _train(tmp_path, task="cheetah-velocity", target_range=(0.0, 1.0))
+    run_id, status, _, _ = _train(
+        tmp_path, task="cheetah-velocity", target_range=(0.0, 1.0), record_rollouts=True
+    )
     keys = _latest(tmp_path, run_id)
     assert {"eval/sampled/z=0/overshoot", "eval/mean/z=1/reward_full"} <= keys.keys()
     assert "lagrange/margin_mean" in keys
+    _assert_heatmap_over(tmp_path, run_id, TASK_SPECS["cheetah-velocity"].heatmap)  # velocity × z
 
 
 @pytest.mark.slow  # trains twice

@@ -142,7 +142,7 @@ class Recorder:
     def _heatmap(self, env_step: int, updates: int) -> str | None:
         """λ' grid → tensor on the training recording and a PNG artifact; its artifact path.
 
-        None where the run has no heatmap: no λ, or a goal axis on a run without a goal.
+        None where the run has no heatmap: no λ, or no axes to sweep (TaskSpec.heatmap_axes).
         """
         if self._ref is None:
             return None
@@ -157,14 +157,17 @@ class Recorder:
         self._last_values = values
         image = self._dir / "lambda.png"
         png.heatmap_png(image, values, lo, hi)
-        meta = heatmap_metadata(self.cfg.spec.heatmap, shape, lo, hi)
+        assert self.cfg.heatmap_axes is not None  # lambda_grid returned values
+        meta = heatmap_metadata(self.cfg.heatmap_axes, shape, lo, hi)
         return self.tracker.log_artifact(
             image, kind="lambda-heatmap", step=env_step, name=f"heatmaps/lambda_step_{env_step}.png",
             metadata={**meta, "updates": updates},
         )  # fmt: skip
 
     def _dim_names(self) -> list[str]:
-        return [d.name for d in reversed(self.cfg.spec.heatmap)]  # [y rows, x columns]
+        axes = self.cfg.heatmap_axes
+        assert axes is not None  # called only for a heatmap drawn
+        return [d.name for d in reversed(axes)]  # [y rows, x columns]
 
     def _tensor(self, values: np.ndarray) -> rr.Tensor:
         value_range = [self.probe.lam_min, self.probe.lam_max]

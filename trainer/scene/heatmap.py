@@ -11,7 +11,6 @@ numpy only.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,11 +18,6 @@ from trainer.scene.colormap import upscale, viridis
 from trainer.task_specs import HeatmapDim
 
 Axes = tuple[HeatmapDim, HeatmapDim]
-
-
-def available(dims: Sequence[HeatmapDim], conditional: bool) -> bool:
-    """False when an axis is the goal z but the run has no goal (a fixed-target run)."""
-    return conditional or all(d.kind != "goal" for d in dims)
 
 
 def grid_inputs(

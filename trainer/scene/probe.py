@@ -76,8 +76,8 @@ class CriticProbe:
 
     @property
     def heatmap_available(self) -> bool:
-        """A λ heatmap can be drawn: the method has a λ and the run has every axis's input."""
-        return self.uses_lambda and heatmap.available(self.cfg.spec.heatmap, self.cfg.conditional)
+        """A λ heatmap can be drawn: the method has a λ and the run has axes to sweep."""
+        return self.uses_lambda and self.cfg.heatmap_axes is not None
 
     @torch.no_grad()
     def lambda_grid(
@@ -92,5 +92,7 @@ class CriticProbe:
         (e.g. a goal axis widened beyond the training range)."""
         if not self.heatmap_available:
             return None
-        obs, goal = heatmap.grid_inputs(axes or self.cfg.spec.heatmap, ref_obs, ref_goal, shape)
+        dims = axes or self.cfg.heatmap_axes
+        assert dims is not None  # heatmap_available
+        obs, goal = heatmap.grid_inputs(dims, ref_obs, ref_goal, shape)
         return self._lambda(self._inputs(obs, goal)).reshape(shape[1], shape[0])

@@ -133,7 +133,9 @@ class LiveViewer:
     def _heat_axes(self) -> tuple[HeatmapDim, HeatmapDim]:
         """The task's heatmap axes, a goal axis widened to the slider's range (so the marker
         stays on the map when z is set outside the training range)."""
-        axes = list(self.spec.heatmap)
+        dims = self.policy.cfg.heatmap_axes
+        assert dims is not None  # the heatmap panel exists only where one can be drawn
+        axes = list(dims)
         for i, d in enumerate(axes):
             if d.kind == "goal" and self.slider is not None:
                 axes[i] = replace(d, low=float(self.slider.min), high=float(self.slider.max))

@@ -87,10 +87,14 @@ describe("Table I", () => {
 });
 
 describe("Tables II and III", () => {
+  // what a velocity run's evaluation logs: the overshoot, the actual velocity (both after the
+  // first 100 ms), and the penalty over the full episode (Table I's) and after 100 ms
   const vel = (method: string, cfg: Record<string, unknown>, o: number, p: number) =>
     run("cheetah-velocity", method, cfg, {
       "eval/sampled/overshoot": o,
-      "eval/sampled/penalty_full": p,
+      "eval/sampled/velocity": o + Number(cfg.target ?? 0),
+      "eval/sampled/penalty_full": p + 1000, // the stand-still start: not Table II's penalty
+      "eval/sampled/penalty_settled": p,
     });
   it("pivots fixed-target runs by target and α, best α by smallest |overshoot|", () => {
     const t = buildTable2([
@@ -115,7 +119,11 @@ describe("Tables II and III", () => {
     expect(row.best).toBe("alpha=0.001");
     expect(row.cells.constrained.paper).toEqual([0.01, 127.14]);
     expect(t.rows.map((r) => r.label)).toEqual(["0.1", "0.2", "0.3", "0.4", "0.5", "∞"]);
-    expect(t.rows.find((r) => r.label === "∞")!.cells["alpha=0.001"].stats.delta.mean).toBe(1.2);
+    // the unbounded row: the actual velocity (v, not v − target), and no α is "best" there
+    const unbounded = t.rows.find((r) => r.label === "∞")!;
+    expect(unbounded.cells["alpha=0.001"].stats.delta.mean).toBeCloseTo(1.3, 12);
+    expect(unbounded.cells["alpha=0.001"].stats.penalty.mean).toBe(700);
+    expect(unbounded.best).toBeUndefined();
   });
   it("gives conditional runs one row per evaluated target", () => {
     const r = run(
@@ -125,9 +133,11 @@ describe("Tables II and III", () => {
       {
         "eval/sampled/overshoot": 0.01,
         "eval/sampled/z=0/overshoot": 0.02,
-        "eval/sampled/z=0/penalty_full": 80,
+        "eval/sampled/z=0/penalty_full": 1080,
+        "eval/sampled/z=0/penalty_settled": 80,
         "eval/sampled/z=0.5/overshoot": 0.04,
-        "eval/sampled/z=0.5/penalty_full": 300,
+        "eval/sampled/z=0.5/penalty_full": 1300,
+        "eval/sampled/z=0.5/penalty_settled": 300,
       },
     );
     expect(evaluatedTargets(r).sort()).toEqual(["0", "0.5"]);

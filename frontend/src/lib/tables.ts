@@ -158,6 +158,8 @@ export function buildTable1(runs: readonly Run[]): Table {
 // -- Tables II and III (velocity tasks) ---------------------------------------------------------
 
 const PENALTY_METHODS = ["clipped-penalty", "fixed-penalty"];
+/** Table II's row of the unbounded reward (fixed-penalty), which reports the actual velocity. */
+const UNBOUNDED_ROW = "∞";
 const CONSTRAINED_METHODS = ["constrained", "constrained-global"];
 
 /** A velocity-task run: its evaluations report a velocity overshoot. */
@@ -221,8 +223,11 @@ function velocityTable(
         paper: paper[row]?.[c.id],
       };
     }
-    // The paper highlights the best constant α of each row: the smallest |overshoot|.
-    return { label: row, cells, best: bestColumn(cells, "delta", "minAbs", alphaCols) };
+    // The paper highlights the best constant α of each target bound: the smallest |overshoot|.
+    // The unbounded row has no bound to overshoot (its cells are velocities): nothing is best.
+    const best =
+      row === UNBOUNDED_ROW ? undefined : bestColumn(cells, "delta", "minAbs", alphaCols);
+    return { label: row, cells, best };
   });
   return { columns, metrics: ["delta", "penalty"], rows };
 }
@@ -237,13 +242,15 @@ export function buildTable2(runs: readonly Run[]): Table {
     fixed,
     (run) => {
       const cfg = flattenConfig(run.config);
-      const row = run.method === "fixed-penalty" ? "∞" : numText(cfg.target ?? cfg.bound);
+      // The unbounded row reports the actual velocity (the paper's Table II), the others v − target.
+      const unbounded = run.method === "fixed-penalty";
+      const row = unbounded ? UNBOUNDED_ROW : numText(cfg.target ?? cfg.bound);
       return [
         {
           row,
           values: {
-            delta: latest(run, evalKey("overshoot")),
-            penalty: latest(run, evalKey("penalty_full")),
+            delta: latest(run, evalKey(unbounded ? "velocity" : "overshoot")),
+            penalty: latest(run, evalKey("penalty_settled")),
           },
         },
       ];
@@ -273,7 +280,7 @@ export function buildTable3(runs: readonly Run[]): Table {
         row: numText(z),
         values: {
           delta: latest(run, evalKey("overshoot", z)),
-          penalty: latest(run, evalKey("penalty_full", z)),
+          penalty: latest(run, evalKey("penalty_settled", z)),
         },
       })),
     velocityColumn,

@@ -136,13 +136,13 @@ export function tablesView(root: HTMLElement): () => void {
       renderTable(
         "table2",
         "Table II — fixed target velocity",
-        "Velocity overshoot [m/s] / penalty [W] per target bound; clipped reward with fixed α, and the constrained agent. Row ∞: unclipped reward (fixed-penalty). Highlighted: the α with the smallest |overshoot|.",
+        "Per-step velocity overshoot [m/s] / penalty [W] per target bound, the first 100 ms left out; clipped reward with fixed α, and the constrained agent. Row ∞: unclipped reward (fixed-penalty), whose first number is the actual velocity [m/s]. Highlighted: the α with the smallest |overshoot|.",
         buildTable2(runs),
       ),
       renderTable(
         "table3",
         "Table III — target-conditioned policies",
-        "Velocity overshoot / penalty of conditional policies at each evaluated target. Highlighted: the α with the smallest |overshoot|.",
+        "Per-step velocity overshoot [m/s] / penalty [W] of conditional policies at each evaluated target, the first 100 ms left out. Highlighted: the α with the smallest |overshoot|.",
         buildTable3(runs),
       ),
     );

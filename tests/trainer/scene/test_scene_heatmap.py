@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from trainer.scene.colormap import NAN_GREY, viridis
-from trainer.scene.heatmap import available, axis_value, grid_inputs, heatmap_image
+from trainer.scene.heatmap import axis_value, grid_inputs, heatmap_image
 from trainer.task_specs import get_spec
 
 
@@ -44,10 +44,17 @@ def test_the_marker_sits_on_the_grid_cell_it_came_from(task):
         assert axis_value(dims[1], obs[row], goal[row]) == pytest.approx(ys[i], abs=1e-5)
 
 
-def test_a_goal_axis_needs_a_conditional_run():
-    cheetah = get_spec("cheetah-velocity").heatmap  # measured velocity × target z
-    assert available(cheetah, conditional=True) and not available(cheetah, conditional=False)
-    assert available(get_spec("cartpole-swingup").heatmap, conditional=False)
+def test_a_fixed_target_run_sweeps_axes_of_its_own():
+    cheetah = get_spec("cheetah-velocity")
+    assert cheetah.heatmap_axes(conditional=True) == cheetah.heatmap  # measured velocity × z
+    fixed = cheetah.heatmap_axes(conditional=False)  # no goal z to sweep: velocity × pitch
+    assert fixed is not None and all(d.kind != "goal" for d in fixed)
+    obs, goal = grid_inputs(fixed, np.zeros(17, np.float32), np.zeros(0, np.float32), (3, 2))
+    assert goal.shape == (6, 0)
+    np.testing.assert_allclose(obs[:3, 8], np.linspace(-0.5, 3.5, 3), rtol=1e-6)  # ẋ of torso
+    np.testing.assert_allclose(obs[:, 1], np.repeat([-1.0, 1.0], 3))  # rooty, row 0 = low y
+    cartpole = get_spec("cartpole-swingup")
+    assert cartpole.heatmap_axes(conditional=False) == cartpole.heatmap
 
 
 def test_image_puts_low_y_at_the_bottom_and_nan_in_grey():

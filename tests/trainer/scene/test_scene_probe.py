@@ -92,12 +92,14 @@ def test_grid_agrees_with_the_states_it_sweeps():
     assert np.ptp(grid) > 0  # λ' varies over the swept states
 
 
-def test_a_fixed_target_run_has_no_goal_axis_heatmap():
+def test_a_fixed_target_run_sweeps_velocity_and_pitch_instead_of_the_goal():
     """cheetah-velocity's heatmap has the target z as an axis: a fixed-target run (no z
-    observed) gets no heatmap instead of an error (issue 16)."""
+    observed) sweeps the task's fixed-target axes instead (issue 16)."""
     fixed = _probe("cheetah-velocity", method="constrained")
     obs, goal = _states(1, "cheetah-velocity")
-    assert not fixed.heatmap_available and fixed.lambda_grid(obs[0], goal[0], (3, 3)) is None
+    assert fixed.heatmap_available and goal.shape[1] == 0
+    grid = fixed.lambda_grid(obs[0], goal[0], (3, 4))
+    assert grid.shape == (4, 3) and np.all(np.isfinite(grid))
     cond = _probe("cheetah-velocity", method="constrained", target_range=(0.0, 1.0))
     obs, goal = _states(1, "cheetah-velocity", goal=1)
     assert cond.heatmap_available and cond.lambda_grid(obs[0], goal[0], (3, 2)).shape == (2, 3)
