@@ -172,6 +172,9 @@ class TrainConfig(BaseModel):
     """conditional runs: number of targets evaluated across target_range"""
     checkpoint_every: int = Field(20_000, gt=0, le=MAX_STEPS)
     """env steps between checkpoints (also on SIGTERM/SIGINT and at the end)"""
+    checkpoint_replay: bool = True
+    """save the replay beside the checkpoint written when the run stops (SIGTERM/SIGINT or the
+    end), so that a resumed run learns on at once instead of refilling learning_starts steps"""
     log_every: int = Field(1_000, gt=0, le=MAX_STEPS)
     """env steps between train/learner metric points and progress lines"""
     actors: int = Field(1, gt=0, le=256)

@@ -3,8 +3,12 @@
 All metrics go through ``storage.tracker.Tracker`` at the env step they belong to. A checkpoint
 (networks, optimisers, duals, step counters) is written every ``checkpoint_every`` steps, at the
 end, and when SIGTERM/SIGINT arrives; ``resume=True`` loads the run's latest checkpoint so the
-step count and the metric steps continue. The replay is not checkpointed (it would dwarf the
-networks): a resumed run refills ``learning_starts`` steps with the restored policy first.
+step count and the metric steps continue. The checkpoint written when the run stops (a signal
+or the end) has the replay beside it (``checkpoint_replay``, a compressed .npz artifact of kind
+"replay" at the same step), so a run resumed from it learns on at once from the data it had; the
+periodic checkpoints have none (one replay per stop, not one per checkpoint: it dwarfs the
+networks), so a resume from one of those, after a SIGKILL, refills ``learning_starts`` steps with
+the restored policy first. Either way the actors start new episodes.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import numpy as np
 import torch
 
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
-from trainer.checkpoint import CheckpointError, load_checkpoint
+from trainer.checkpoint import CheckpointError, load_checkpoint, load_replay, save_replay
 from trainer.config import TrainConfig
 from trainer.diagnostics import DiagnosticsProbe
 from trainer.evaluate import evaluate
@@ -123,7 +127,10 @@ class Trainer:
         self.env_steps = int(state["env_steps"])
         self.last_eval = state.get("last_eval", {})
         self.last_eval_step = state.get("last_eval_step")
-        self.learn_from = self.env_steps + self.cfg.learning_starts
+        restored = self._resume_replay()
+        # with the replay back, updates go on from the next env step; without it, they wait for
+        # learning_starts fresh steps (a replay of a few transitions would be overfitted)
+        self.learn_from = self.env_steps + (1 if restored else self.cfg.learning_starts)
         self.update_base = self.learner.updates
         if self.actor:
             self.actor.policy.load(self.learner.policy_weights())
@@ -131,8 +138,26 @@ class Trainer:
         # is logged again from here on: drop it, so that no step is stored twice.
         dropped = self.tracker.rewind(self.env_steps)
         note = f"; discarded {dropped} points logged after it" if dropped else ""
+        note += f"; replay of {restored} transitions restored" if restored else ""
         self._print(f"resumed from {arts[-1]['path']} at step {self.env_steps}{note}")
         return True
+
+    def _resume_replay(self) -> int:
+        """Refill the replay from the "replay" artifact saved at the checkpoint's step, if any;
+        the number of transitions restored (0: none saved, or one that does not fit this run,
+        said in a line)."""
+        saved = [a for a in self.tracker.list_artifacts(kind="replay") if a["step"] == self.env_steps]  # fmt: skip
+        if not saved:
+            return 0
+        with tempfile.TemporaryDirectory() as tmp:
+            path = self.tracker.download_artifact(saved[-1]["path"], tmp)
+            try:
+                return self.replay.load_state_arrays(load_replay(path))
+            except (CheckpointError, ValueError) as e:
+                self._print(
+                    f"replay not restored ({e}): refilling {self.cfg.learning_starts} steps"
+                )
+                return 0
 
     def run(self) -> str:
         """Train to ``cfg.steps`` env steps; returns the final status ("succeeded"/"cancelled").
@@ -176,6 +201,8 @@ class Trainer:
             self.checkpoint()
             status = "cancelled" if stop else "succeeded"
             self.tracker.set_status(status)
+            if self.cfg.checkpoint_replay:  # after the status: the larger write comes last
+                self.save_replay()
             ignored = f" (ignored {stop.repeats} more {stop.requested})" if stop.repeats else ""
         self._print(f"{status} at step {self.env_steps}{ignored}")
         return status
@@ -199,6 +226,17 @@ class Trainer:
             return self.tracker.log_artifact(
                 str(path), kind="checkpoint", step=self.env_steps, metadata=meta, name=name
             )
+
+    def save_replay(self) -> str:
+        """The replay as a "replay" artifact at the current env step (beside its checkpoint)."""
+        with self._timed("checkpoint"), tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "replay.npz"
+            save_replay(path, self.replay.state_arrays())
+            return self.tracker.log_artifact(
+                str(path), kind="replay", step=self.env_steps,
+                metadata={"transitions": len(self.replay)},
+                name=f"checkpoints/replay_step_{self.env_steps}.npz",
+            )  # fmt: skip
 
     # --- acting and learning ------------------------------------------------------------------
     def _collect_inprocess(self) -> None:

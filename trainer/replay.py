@@ -69,6 +69,19 @@ class _Ring:
         self.ptr = (self.ptr + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
+    def rows_oldest_first(self) -> tuple[np.ndarray, np.ndarray]:
+        """(storage rows, episode ids) of what the ring holds, oldest first."""
+        idx = (self.ptr - self.size + np.arange(self.size)) % self.capacity
+        return self.storage[idx], self.episode[idx]
+
+    def refill(self, rows: np.ndarray, episode: np.ndarray) -> None:
+        """Hold exactly `rows` (oldest first; the newest `capacity` of them if more)."""
+        rows, episode = rows[-self.capacity :], episode[-self.capacity :]
+        n = len(rows)
+        self.storage[:n], self.episode[:n] = rows, episode
+        self.episode[n:] = -1
+        self.size, self.ptr = n, n % self.capacity
+
     def sample_starts(self, n: int, length: int, rng: np.random.Generator) -> np.ndarray:
         """Physical indices [n, length] of sequences lying inside one episode."""
         oldest = (self.ptr - self.size) % self.capacity
@@ -139,6 +152,38 @@ class SequenceReplay:
             if count > 0
         ]
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    # --- a checkpoint's copy ---------------------------------------------------------------
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """What the replay holds as plain arrays (per stream, oldest first), for a checkpoint."""
+        out: dict[str, np.ndarray] = {"added": np.array(self.added, np.int64)}
+        for i, ring in enumerate(self.rings):
+            out[f"rows_{i}"], out[f"episode_{i}"] = ring.rows_oldest_first()
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> int:
+        """Refill from `state_arrays()`'s output; the number of transitions restored.
+
+        ValueError (one line) when the arrays are not this replay's layout (another task, another
+        number of actor streams). The restored episodes get ids below every id an actor assigns
+        (≤ -2), so that no sequence joins a restored episode to a new one of the same id.
+        """
+        names = {f"{p}_{i}" for i in range(len(self.rings)) for p in ("rows", "episode")}
+        if set(arrays) != names | {"added"}:
+            raise ValueError(
+                f"the saved replay has other streams than this run's {len(self.rings)}"
+            )
+        width = self.rings[0].storage.shape[1]
+        for i in range(len(self.rings)):
+            rows, ep = arrays[f"rows_{i}"], arrays[f"episode_{i}"]
+            if rows.ndim != 2 or rows.shape[1] != width or ep.shape != (len(rows),):
+                raise ValueError(f"the saved replay's rows are not {width} values wide")
+        stored = [arrays[f"episode_{i}"] for i in range(len(self.rings))]
+        shift = max((int(e.max()) for e in stored if len(e)), default=0) + 2
+        for i, ring in enumerate(self.rings):
+            ring.refill(arrays[f"rows_{i}"].astype(np.float32), stored[i].astype(np.int64) - shift)
+        self.added = int(arrays["added"])
+        return len(self)
 
     def sample(self, batch: int, length: int) -> dict[str, np.ndarray]:
         """``batch`` sequences of ``length`` steps: arrays [length, batch, ...] per field."""

@@ -28,7 +28,7 @@ from storage.series import MAX_STEP
 router = APIRouter(tags=["artifacts"])
 
 # What trainer/checkpoint.py, trainer/scene/rollout.py and trainer/viewer/source.py read back.
-TRAINER_KINDS = frozenset({"checkpoint", "rollout-states"})
+TRAINER_KINDS = frozenset({"checkpoint", "replay", "rollout-states"})
 TRAINER_DIRS = ("checkpoints/",)
 TRAINER_SUFFIXES = (".pt", ".pth", ".ckpt", ".pkl", ".pickle", ".npz", ".npy")
 LOOPBACK_PEERS = frozenset({"127.0.0.1", "::1", "::ffff:127.0.0.1"})

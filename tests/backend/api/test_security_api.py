@@ -143,6 +143,7 @@ def test_a_remote_client_without_token_cannot_plant_trainer_files(
         refused = [
             ({"kind": "checkpoint", "path": "weights.bin"}, "kind"),
             ({"kind": "rollout-states", "path": "states.bin"}, "kind"),
+            ({"kind": "replay", "path": "replay.bin"}, "kind"),  # the replay a resume reads
             ({"kind": "file", "path": "checkpoints/step_10.pt"}, "path"),
             ({"kind": "file", "path": "./checkpoints/x"}, "path"),
             ({"kind": "file", "path": "model.PT"}, "path"),
