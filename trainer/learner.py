@@ -21,6 +21,7 @@ import torch
 from torch.distributions import Normal, kl_divergence
 
 from trainer import losses
+from trainer.adam import FusedAdam
 from trainer.config import COMPILE_AUTO_MIN_STEPS, TrainConfig
 from trainer.duals import MPODuals
 from trainer.fused_update import CompiledLosses, detached, fused_losses
@@ -234,9 +235,10 @@ class Learner:
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
         self.duals = MPODuals(cfg).to(device)
         # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
-        self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.policy_lr, fused=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, fused=True)
-        self.dual_opt = torch.optim.Adam(self.duals.parameters(), lr=cfg.dual_lr, fused=True)
+        # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
+        self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
+        self.critic_opt = FusedAdam(self.critic.parameters(), lr=cfg.critic_lr)
+        self.dual_opt = FusedAdam(self.duals.parameters(), lr=cfg.dual_lr)
         self.updates = 0
         self.has_goal = goal_size > 0
         self._critic_params = list(self.critic.parameters())
@@ -392,10 +394,7 @@ class Learner:
         for name in ("policy", "critic", "target_policy", "target_critic"):
             getattr(self, name).load_state_dict(state[name])
         for name in ("policy_opt", "critic_opt", "dual_opt"):
-            opt = getattr(self, name)
-            opt.load_state_dict(state[name])
-            for group in opt.param_groups:  # a checkpoint's groups bring their own flags
-                group.update(fused=True, foreach=None)
+            getattr(self, name).load_state_dict(state[name])
         self.duals.load_state_dict(state["duals"])
         self.updates = int(state["updates"])
 
