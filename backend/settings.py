@@ -1,7 +1,8 @@
 """Server settings, read from the environment (prefix ANYCOST_) by pydantic-settings.
 
-One object holds every knob of the backend; the CLI builds it from its flags and the
-tests build it by hand, so nothing else reads os.environ.
+One object holds every knob of the backend; the CLI builds it from its flags, the environment
+and a `.env` file (`env_file()`), and the tests build it by hand, so nothing else reads
+os.environ for it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,18 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 # The dashboard's build output (`npm run build` in frontend/) lives beside the backend.
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FRONTEND_DIST = REPO_ROOT / "frontend" / "dist"
+
+
+ENV_FILE_ENV = "ANYCOST_ENV_FILE"
+"""names the settings file the CLI reads (default `.env` in the current directory; empty: none)"""
+
+
+def env_file() -> Path | None:
+    """The dotenv file `anycost serve`/`worker` read settings from, under the environment: a
+    secret (the API token, a database password) can live there instead of on a command line or in
+    a shell's history. A file that does not exist is no error: it is simply not read."""
+    name = os.environ.get(ENV_FILE_ENV, ".env")
+    return Path(name) if name else None
 
 
 class Settings(BaseSettings):

@@ -1,5 +1,6 @@
-"""The settings of a command that opens the database (`serve`, `worker`): the environment's
-(ANYCOST_*) with the command line's flags laid over them, and the schema migrated."""
+"""The settings of a command that opens the database (`serve`, `worker`): a `.env` file's
+(backend/settings.py `env_file`), the environment's (ANYCOST_*) laid over them, the command line's
+flags over both, and the schema migrated."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from backend.cli import CliError
-from backend.settings import Settings
+from backend.settings import Settings, env_file
 
 
 def settings_from(**flags: Any) -> Settings:
@@ -17,7 +18,8 @@ def settings_from(**flags: Any) -> Settings:
     from storage import migrate
 
     try:
-        settings = Settings(**{k: v for k, v in flags.items() if v is not None})
+        given = {k: v for k, v in flags.items() if v is not None}
+        settings = Settings(_env_file=env_file(), **given)
     except ValidationError as e:
         err = e.errors()[0]
         raise CliError(f"invalid setting {'.'.join(map(str, err['loc']))}: {err['msg']}") from None

@@ -114,6 +114,7 @@ class ServerProcess:
         cmd = [sys.executable, "-m", "backend.cli", "serve", "--port", str(port)]
         cmd += ["--data-dir", str(data_dir), *args]
         child_env = {k: v for k, v in os.environ.items() if k not in CLEARED_ENV}
+        child_env["ANYCOST_ENV_FILE"] = ""  # nor a developer's .env in the repo root
         child_env.update(env or {})
         offset = log.stat().st_size if log.exists() else 0
         # A file, not a pipe: uvicorn's access log would fill a pipe that nobody reads.
