@@ -70,6 +70,9 @@ class StoreSink:
     def set_status(self, run_id: int, status: str) -> None:
         self.store.set_status(run_id, status)
 
+    def set_tags(self, run_id: int, tags: list[str]) -> None:
+        self.store.update_run(run_id, tags=tags)
+
     def log_event(self, run_id: int, kind: str, payload: dict, step: int | None) -> None:
         self.store.log_event(run_id, kind, payload, step)
 
@@ -138,6 +141,9 @@ class HttpSink:
 
     def set_status(self, run_id: int, status: str) -> None:
         self._call("PATCH", url(protocol.RUN, run_id=run_id), json={"status": status})
+
+    def set_tags(self, run_id: int, tags: list[str]) -> None:
+        self._call("PATCH", url(protocol.RUN, run_id=run_id), json={"tags": tags})
 
     def log_event(self, run_id: int, kind: str, payload: dict, step: int | None) -> None:
         self._call(

@@ -22,8 +22,9 @@ from storage.params import flatten, param_text
 from storage.series import MAX_STEP, parse_points
 from storage.series_cache import SeriesCache
 
-RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
-ENDED = ("succeeded", "failed", "cancelled")
+# killed: a script's run stopped by SIGTERM or Ctrl-C (storage/client.py); a trainer's is cancelled
+RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled", "killed")
+ENDED = ("succeeded", "failed", "cancelled", "killed")
 ORDERABLE = {
     "created_at",
     "started_at",

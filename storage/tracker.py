@@ -174,6 +174,11 @@ class Tracker:
         self.flush()
         self._call(lambda: self.sink.set_status(run, status))
 
+    def set_tags(self, tags: Sequence[str]) -> None:
+        """Replace the run's tags."""
+        run = self._need_run()
+        self._call(lambda: self.sink.set_tags(run, list(tags)))
+
     def log_event(
         self, kind: str, payload: Mapping[str, Any] | None = None, step: int | None = None
     ):

@@ -6,29 +6,12 @@ grid [ny, nx] whose row 0 is the lowest y, flipped so that y grows upwards.
 
 from __future__ import annotations
 
-import struct
-import zlib
 from pathlib import Path
 
 import numpy as np
 
+from storage.png import write_png
 from trainer.scene.heatmap import heatmap_image
-
-
-def write_png(path: str | Path, rgb: np.ndarray) -> None:
-    """Write an 8-bit RGB image [H, W, 3] as PNG (zlib, no filter)."""
-    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
-    h, w, _ = rgb.shape
-    raw = b"".join(b"\x00" + rgb[r].tobytes() for r in range(h))
-
-    def chunk(tag: bytes, data: bytes) -> bytes:
-        body = tag + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
-
-    header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    Path(path).write_bytes(png)
 
 
 def heatmap_png(

@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from backend.api.bounds import Config, Tags, int_bounds, text_bounds
 from backend.api.schemas.metrics import MetricSummary
 
-RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "killed"]
 
 
 class RunCreate(BaseModel):

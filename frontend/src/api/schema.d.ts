@@ -1180,7 +1180,7 @@ export interface components {
              * @default queued
              * @enum {string}
              */
-            status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+            status: "queued" | "running" | "succeeded" | "failed" | "cancelled" | "killed";
             /** Tags */
             tags?: string[];
             /** Task */
@@ -1297,7 +1297,7 @@ export interface components {
             /** Notes */
             notes?: string | null;
             /** Status */
-            status?: ("queued" | "running" | "succeeded" | "failed" | "cancelled") | null;
+            status?: ("queued" | "running" | "succeeded" | "failed" | "cancelled" | "killed") | null;
             /** Tags */
             tags?: string[] | null;
         };

@@ -59,6 +59,7 @@ export const RUN_STATUSES: readonly RunStatus[] = [
   "succeeded",
   "failed",
   "cancelled",
+  "killed",
 ];
 
 /** Live stream payloads (SSE `data:` of each event kind; see backend/api/routes/stream.py). */
