@@ -30,6 +30,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from storage.provenance import collect as collect_provenance
+from storage.system_metrics import SystemSampler
 from storage.tracker import Tracker, resolve_tracking_uri
 
 DEFAULT_DATA_DIR = "./data"
@@ -52,12 +54,15 @@ def start_run(
     notes: str | None = None,
     tracking_uri: str | None = None,
     data_dir: str | Path = DEFAULT_DATA_DIR,
+    system_metrics_every: float | None = 10.0,
 ) -> ActiveRun:
     """Start a run and return it (a context manager).
 
     ``tracking_uri``: ``http://host:port`` (a running ``anycost serve``), ``sqlite:///file.db``
     or ``postgresql://…``; default $ANYCOST_TRACKING_URI, else ``<data_dir>/anycost.db``.
-    ``config`` is stored as the run's config (the dashboard's params columns).
+    ``config`` is stored as the run's config (the dashboard's params columns); the run's
+    provenance (git commit, command line, host, versions) as ``provenance.*`` params; every
+    ``system_metrics_every`` seconds the process's ``sys/`` metrics (None or 0: off).
     """
     uri = resolve_tracking_uri(tracking_uri, data_dir)
     tracker = Tracker.from_uri(uri, data_dir=data_dir)
@@ -65,13 +70,14 @@ def start_run(
         name=name, experiment=experiment, config=dict(config or {}), tags=_tag_list(tags),
         notes=notes,
     )  # fmt: skip
-    return ActiveRun(tracker)
+    tracker.log_params({"provenance": collect_provenance()})
+    return ActiveRun(tracker, system_metrics_every or None)
 
 
 class ActiveRun:
     """One run of a script: log to it, then end it (or leave its ``with`` block)."""
 
-    def __init__(self, tracker: Tracker) -> None:
+    def __init__(self, tracker: Tracker, system_metrics_every: float | None = None) -> None:
         self.tracker = tracker
         assert tracker.run_id is not None
         self.id: int = tracker.run_id
@@ -80,6 +86,10 @@ class ActiveRun:
         self._previous_sigterm: Any = None
         self._previous_excepthook = sys.excepthook
         self._uncaught: BaseException | None = None
+        self._sampler = None
+        if system_metrics_every:
+            self._sampler = SystemSampler(tracker.log_metrics, system_metrics_every)
+            self._sampler.start()
         self._catch_sigterm()
         sys.excepthook = self._note_uncaught
         atexit.register(self._end_at_exit)
@@ -144,6 +154,8 @@ class ActiveRun:
         if self.status != "running":
             return
         self.status = status
+        if self._sampler is not None:
+            self._sampler.stop()
         self._release()
         try:
             if message:

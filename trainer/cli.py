@@ -118,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         wants_compile(cfg)
     except ValueError as e:
         fail(f"--{e}")
+    from storage.provenance import collect as collect_provenance
     from storage.tracker import Tracker, resolve_tracking_uri
 
     data_dir = Path(args.data_dir)
@@ -131,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     print(f"run {tracker.run_id}: {cfg.task} {cfg.method} seed {cfg.seed}", flush=True)
     try:
-        tracker.log_params(config)
+        tracker.log_params({**config, "provenance": collect_provenance()})
         trainer = Trainer(cfg, tracker)
         if args.resume and not trainer.resume():
             print(f"run {tracker.run_id} has no checkpoint; starting from step 0", flush=True)

@@ -172,6 +172,9 @@ class TrainConfig(BaseModel):
     """conditional runs: number of targets evaluated across target_range"""
     checkpoint_every: int = Field(20_000, gt=0, le=MAX_STEPS)
     """env steps between checkpoints (also on SIGTERM/SIGINT and at the end)"""
+    system_metrics: bool = True
+    """log the process's sys/cpu_percent and sys/rss_mb (and GPU use where NVML is installed)
+    at every log interval (storage/system_metrics.py)"""
     checkpoint_replay: bool = True
     """save the replay beside the checkpoint written when the run stops (SIGTERM/SIGINT or the
     end), so that a resumed run learns on at once instead of refilling learning_starts steps"""

@@ -25,6 +25,7 @@ from typing import Any, TextIO
 import numpy as np
 import torch
 
+from storage.system_metrics import ProcessUsage
 from trainer.actor import ActingPolicy, Actor, ActorPool, build_env, build_policy
 from trainer.checkpoint import CheckpointError, load_checkpoint, load_replay, save_replay
 from trainer.config import TrainConfig
@@ -106,6 +107,7 @@ class Trainer:
         # Where the wall time goes (seconds in this process, logged as time/<part>_s): acting in
         # the env, learner updates, evaluations, checkpoints, logging.
         self.clock = dict.fromkeys(("act", "learn", "eval", "checkpoint", "log"), 0.0)
+        self._usage = ProcessUsage() if cfg.system_metrics else None  # sys/ metrics
         self.recorder = create_recorder(cfg, tracker, self.learner)  # None: record_rollouts off
         self.probe = DiagnosticsProbe(
             self.learner, self.method, cfg
@@ -319,6 +321,8 @@ class Trainer:
         metrics.update({"env/steps_per_s": sps, "learner/updates_per_s": ups})
         metrics["env/replay_size"] = float(len(self.replay))
         metrics.update({f"time/{part}_s": seconds for part, seconds in self.clock.items()})
+        if self._usage is not None:
+            metrics.update(self._usage.sample())
         if self._episodes:
             for k in self._episodes[0]:
                 metrics[k] = float(np.mean([e[k] for e in self._episodes]))

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,16 @@ def test_what_a_script_logs_is_stored_and_the_run_succeeds(uri: str, tmp_path: P
     image = store.artifact_file(run.id, "images/sample_step_10.png")
     assert arts["images/sample_step_10.png"].kind == "image"
     assert image.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+    store.close()
+
+
+def test_a_run_records_its_provenance_and_system_metrics(uri: str, tmp_path: Path) -> None:
+    with anycost.start_run(tracking_uri=uri, data_dir=tmp_path, system_metrics_every=0.2) as run:
+        time.sleep(1.0)
+    store = _store(tmp_path)
+    params = store.get_params(run.id)
+    assert params["provenance.python"] and "pytest" in params["provenance.command"]
+    assert len(_steps(store, run.id, "sys/rss_mb")) >= 2  # sampled on its own thread
     store.close()
 
 

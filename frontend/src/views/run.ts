@@ -164,6 +164,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
           )
         : null,
       run.notes ? h("p", { class: "muted" }, run.notes) : null,
+      provenanceTable(run),
     );
   };
 
@@ -428,3 +429,30 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     group.destroy();
   };
 }
+
+/** Where the run came from (storage/provenance.py's `provenance.*` params) and when it ran. */
+function provenanceTable(run: RunDetail): HTMLElement | null {
+  const rows: [string, string][] = Object.entries(run.params ?? {})
+    .filter(([k]) => k.startsWith(PROVENANCE))
+    .map(([k, v]) => [k.slice(PROVENANCE.length), v ?? ""]);
+  for (const [k, v] of [
+    ["started", run.started_at],
+    ["ended", run.ended_at],
+  ] as const) {
+    if (v) rows.push([k, new Date(v).toLocaleString()]);
+  }
+  if (!rows.length) return null;
+  return h(
+    "div",
+    { class: "provenance" },
+    h("h2", null, "Provenance"),
+    h(
+      "table",
+      { class: "kv" },
+      rows.map(([k, v]) =>
+        h("tr", { "data-key": k }, h("th", null, k), h("td", { class: "mono" }, v)),
+      ),
+    ),
+  );
+}
+const PROVENANCE = "provenance.";

@@ -4,12 +4,14 @@ real SQLite store, driven over the REST API."""
 from __future__ import annotations
 
 import json
+import subprocess
 from collections.abc import Callable
 from datetime import datetime
 
 import pytest
 from fastapi.testclient import TestClient
 from support.jobs import job_of, long_job, tiny, wait_for, wait_state, wait_step
+from support.paths import REPO
 
 pytestmark = pytest.mark.slow  # the scheduler starts real trainer processes
 
@@ -47,6 +49,13 @@ def test_tiny_job_runs_to_succeeded_with_metrics_and_log(client: TestClient) -> 
     assert run["summary"]["eval/reward"]["step"] == 300  # the final evaluation was stored
     assert sorted(set(_series(client, job["run_id"], "env/steps_per_s")["step"])) == [100, 200, 300]
     assert 300 in _checkpoints(client, job["run_id"])
+    # where it came from (the checkout the server runs in) and what it used
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    prov = {k: v for k, v in run["params"].items() if k.startswith("provenance.")}
+    assert prov["provenance.git_commit"] == head.stdout.strip()
+    assert "-m trainer" in prov["provenance.command"] and "--run-id" in prov["provenance.command"]
+    assert prov["provenance.torch"] and prov["provenance.mujoco"] and prov["provenance.host"]
+    assert run["summary"]["sys/rss_mb"]["latest"] > 50 and "sys/cpu_percent" in run["summary"]
 
     logs = client.get(f"/api/jobs/{job['id']}/logs", params={"tail": 3}).json()
     assert len(logs["lines"]) == 3 and logs["lines"][-1] == "succeeded at step 300"

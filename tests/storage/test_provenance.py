@@ -1,0 +1,60 @@
+"""What a run records about where it came from (storage/provenance.py) and the process's system
+metrics (storage/system_metrics.py), read off this checkout and this process."""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from support.paths import REPO
+
+from storage.provenance import collect
+from storage.system_metrics import ProcessUsage, SystemSampler
+
+
+def test_provenance_names_the_commit_the_command_and_the_versions() -> None:
+    got = collect(REPO)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    assert got["git_commit"] == head.stdout.strip()
+    status = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert got["git_dirty"] == ("true" if status.stdout.strip() else "false")
+    assert got["python"] == platform.python_version()
+    assert got["torch"] and got["mujoco"] and got["numpy"] and got["host"]
+    assert "pytest" in got["command"]
+
+
+def test_outside_a_checkout_there_is_no_commit(tmp_path: Path) -> None:
+    got = collect(tmp_path)
+    assert "git_commit" not in got and "git_dirty" not in got and got["python"]
+
+
+def test_process_usage_sees_this_process_work_and_hold_memory() -> None:
+    usage = ProcessUsage()
+    t = time.perf_counter()
+    while time.perf_counter() - t < 0.3:  # busy: about one core's worth
+        sum(range(1000))
+    held = bytearray(64 * 2**20)  # 64 MiB touched
+    held[::4096] = b"x" * len(held[::4096])
+    got = usage.sample()
+    assert 30 < got["sys/cpu_percent"] <= 110
+    assert got["sys/rss_mb"] > 64
+    del held
+
+
+def test_the_sampler_logs_at_whole_seconds_since_it_started() -> None:
+    logged: list[tuple[dict, int]] = []
+    sampler = SystemSampler(lambda m, step: logged.append((m, step)), interval_s=0.2)
+    sampler.start()
+    time.sleep(1.1)
+    sampler.stop()
+    assert len(logged) >= 3
+    assert [step for _, step in logged] == sorted(step for _, step in logged)
+    assert all({"sys/cpu_percent", "sys/rss_mb"} <= m.keys() for m, _ in logged)
+    with pytest.raises(ValueError, match="> 0"):
+        SystemSampler(lambda m, s: None, interval_s=0)
