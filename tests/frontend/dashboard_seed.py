@@ -133,6 +133,10 @@ def create_run(
                     body[key] = {"step": [STEPS], "value": [v], "wall_time": [time.time()]}
                     run.final[key] = v
         client.post(f"/api/runs/{run.id}/metrics", json=body).raise_for_status()
+    # what every run records as it starts (storage/provenance.py)
+    provenance = {"git_commit": f"{run.id:040x}", "git_dirty": "false", "host": "lab-1",
+                  "command": f"python -m trainer --task {task} --seed {seed}"}  # fmt: skip
+    client.post(f"/api/runs/{run.id}/params", json={"params": {"provenance": provenance}})
     if status != "running":
         client.patch(f"/api/runs/{run.id}", json={"status": status}).raise_for_status()
     return run

@@ -102,6 +102,13 @@ def test_runs_table_filters_sorts_and_exports(page, dashboard: Dashboard) -> Non
 def test_run_chart_gains_points_live(page, dashboard: Dashboard) -> None:
     live = next(r for r in dashboard.runs if r.task == "humanoid-stand")
     page.goto(f"{dashboard.url}/runs/{live.id}")
+    # the run's provenance, as stored
+    params = dashboard.api.get(f"/api/runs/{live.id}").json()["params"]
+    page.click(".provenance summary")  # folded until asked for
+    commit = page.locator('.provenance tr[data-key="git_commit"] td')
+    assert commit.inner_text() == params["provenance.git_commit"]
+    assert "--seed 0" in page.locator('.provenance tr[data-key="command"] td').inner_text()
+    assert page.locator('.provenance tr[data-key="started"]').count() == 1
     card = page.locator('.chart-card[data-key="eval/reward"]')
     card.locator("canvas").wait_for()
     before = int(card.get_attribute("data-points"))

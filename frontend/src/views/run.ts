@@ -442,10 +442,11 @@ function provenanceTable(run: RunDetail): HTMLElement | null {
     if (v) rows.push([k, new Date(v).toLocaleString()]);
   }
   if (!rows.length) return null;
+  // folded: the config above is what a run page is read for; this answers "which commit?"
   return h(
-    "div",
+    "details",
     { class: "provenance" },
-    h("h2", null, "Provenance"),
+    h("summary", null, "Provenance"),
     h(
       "table",
       { class: "kv" },
