@@ -5,6 +5,7 @@ it logs lands in the store, and the run ends succeeded, failed (with the message
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -84,7 +85,7 @@ def test_a_run_records_its_provenance_and_system_metrics(uri: str, tmp_path: Pat
         time.sleep(1.0)
     store = _store(tmp_path)
     params = store.get_params(run.id)
-    assert params["provenance.python"] and "pytest" in params["provenance.command"]
+    assert params["provenance.python"] and params["provenance.command"] == shlex.join(sys.orig_argv)
     assert len(_steps(store, run.id, "sys/rss_mb")) >= 2  # sampled on its own thread
     store.close()
 

@@ -4,7 +4,9 @@ metrics (storage/system_metrics.py), read off this checkout and this process."""
 from __future__ import annotations
 
 import platform
+import shlex
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -26,7 +28,7 @@ def test_provenance_names_the_commit_the_command_and_the_versions() -> None:
     assert got["git_dirty"] == ("true" if status.stdout.strip() else "false")
     assert got["python"] == platform.python_version()
     assert got["torch"] and got["mujoco"] and got["numpy"] and got["host"]
-    assert "pytest" in got["command"]
+    assert got["command"] == shlex.join(sys.orig_argv)  # this process's own command line
 
 
 def test_outside_a_checkout_there_is_no_commit(tmp_path: Path) -> None:
