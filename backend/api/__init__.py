@@ -13,6 +13,7 @@ from backend.api.routes import (
     metrics,
     rerun,
     runs,
+    session,
     stream,
     sweeps,
     tasks,
@@ -25,6 +26,7 @@ api_router = APIRouter(prefix=API_PREFIX, dependencies=[Depends(no_nul_in_query)
 # export before runs: "/runs.csv" must not be read as a run id.
 for module in (
     health,
+    session,
     experiments,
     export,
     runs,

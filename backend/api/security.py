@@ -11,8 +11,11 @@ One ASGI middleware checks every request before any route sees it, in this order
    present, must be this server's own (or one of ``ANYCOST_ALLOWED_ORIGINS``). Otherwise 403.
 3. **Token**: with ``ANYCOST_API_TOKEN`` set, ``Authorization: Bearer <token>`` is needed for every
    write under /api, and with ``ANYCOST_AUTH=all`` (the default when a token is set) for every
-   read under /api too; ``/api/health``, the dashboard's files and the API docs stay open.
-   Otherwise 401.
+   read under /api too; ``/api/health``, ``/api/session``, the dashboard's files and the API docs
+   stay open. Otherwise 401. The dashboard signs in once (``POST /api/session`` with the token)
+   and then sends the session cookie instead: an HMAC of the token, HttpOnly and SameSite=Strict,
+   so every request a page makes carries it (fetch, the live EventSource, file and CSV links),
+   no script can read it, and no other site's page can send it.
 
 ``install`` also rewrites the OpenAPI document's ``security`` from the same ``needs_token``
 predicate, so the schema declares exactly what is enforced.
@@ -20,9 +23,11 @@ predicate, so the schema declares exactly what is enforced.
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 from collections.abc import Awaitable, Callable, MutableMapping
 from dataclasses import dataclass
+from http.cookies import CookieError, SimpleCookie
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
@@ -35,7 +40,9 @@ from storage.protocol import CLIENT_HEADER
 
 WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
-OPEN_PATHS = frozenset({"/api/health"})
+SESSION_PATH = "/api/session"
+SESSION_COOKIE = "anycost_session"
+OPEN_PATHS = frozenset({"/api/health", SESSION_PATH})
 _ANY_ADDRESS = frozenset({"", "0.0.0.0", "::", "[::]"})
 _DEFAULT_PORTS = {"http": "80", "https": "443"}
 BEARER = "bearerAuth"
@@ -125,6 +132,30 @@ class Policy:
             f"{CLIENT_HEADER} header (any value; multipart uploads and bodyless actions send it)"
         )
 
+    # --- the dashboard's session cookie ------------------------------------------------------
+    def session_value(self) -> str:
+        """The cookie a signed-in browser holds: derived from the token, so that a new token
+        signs every browser out, and the cookie is not the token a script could send."""
+        assert self.token is not None
+        return hmac.new(self.token.encode(), b"anycost dashboard session", hashlib.sha256).hexdigest()  # fmt: skip
+
+    def session_ok(self, headers: Headers) -> bool:
+        """The request carries this server's session cookie."""
+        if self.token is None:
+            return False
+        jar = SimpleCookie()
+        try:
+            jar.load(headers.get("cookie", ""))
+        except CookieError:
+            return False
+        given = jar.get(SESSION_COOKIE)
+        return given is not None and hmac.compare_digest(
+            given.value.encode(), self.session_value().encode()
+        )
+
+    def token_matches(self, given: str) -> bool:
+        return self.token is not None and hmac.compare_digest(given.encode(), self.token.encode())
+
     def _own_origin(self, origin: str, host: str) -> bool:
         origin = origin.strip().lower().rstrip("/")
         if origin in self.origins:
@@ -141,6 +172,8 @@ class Policy:
         scheme, _, given = headers.get("authorization", "").partition(" ")
         # Constant-time comparison: the token is the only thing guarding the API.
         if scheme.lower() == "bearer" and hmac.compare_digest(given.encode(), self.token.encode()):
+            return None
+        if self.session_ok(headers):
             return None
         what = "missing bearer token" if not given else "wrong bearer token"
         scope = "writes" if self.auth == "writes" else "requests under /api"
@@ -200,6 +233,7 @@ def _declare_security(schema: dict[str, Any], policy: Policy) -> None:
 def install(app: FastAPI, settings: Settings) -> None:
     """Add the middleware and make /openapi.json declare what it enforces."""
     policy = Policy.of(settings)
+    app.state.security = policy  # the session route signs browsers in against it
     app.add_middleware(SecurityMiddleware, policy=policy)
     build = app.openapi
 

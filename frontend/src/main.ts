@@ -4,12 +4,14 @@
  */
 
 import "./styles.css";
+import { SIGNED_OUT_EVENT, api } from "./api/client";
 import { onStreamState } from "./api/stream";
-import { currentRoute, onRoute, rerender, route, startRouter } from "./router";
+import { currentRoute, navigate, onRoute, rerender, route, startRouter } from "./router";
 import { h, mount } from "./ui/dom";
 import { getSelection } from "./ui/selection";
 import { compareView } from "./views/compare";
 import { launchView } from "./views/launch";
+import { loginView } from "./views/login";
 import { paretoView } from "./views/pareto";
 import { runView } from "./views/run";
 import { runsView } from "./views/runs";
@@ -21,6 +23,23 @@ route("compare", "/compare", compareView);
 route("pareto", "/pareto", paretoView);
 route("tables", "/tables", tablesView);
 route("launch", "/launch", launchView);
+route("login", "/login", loginView);
+
+// Sign-in (views/login.ts): a 401 anywhere leads to the sign-in page, which comes back here.
+let session = { required: false, signed_in: true };
+const readSession = () =>
+  api
+    .session()
+    .then((s) => (session = s))
+    .catch(() => undefined)
+    .finally(drawNav);
+window.addEventListener(SIGNED_OUT_EVENT, () => {
+  session = { required: true, signed_in: false };
+  if (currentRoute() === "login") return;
+  const here = location.pathname + location.search;
+  navigate(`/login?signed_out=1&next=${encodeURIComponent(here)}`, true);
+});
+window.addEventListener("anycost:signed-in", () => void readSession());
 
 const nav = document.getElementById("nav")!;
 const drawNav = () => {
@@ -42,6 +61,21 @@ const drawNav = () => {
     link("pareto", "/pareto", "Pareto"),
     link("tables", "/tables", "Tables"),
     link("launch", "/launch", "Launch"),
+    session.required && session.signed_in
+      ? h(
+          "button",
+          {
+            type: "button",
+            name: "sign-out",
+            class: "button nav-sign-out",
+            onclick: () =>
+              void api
+                .signOut()
+                .then(() => window.dispatchEvent(new CustomEvent(SIGNED_OUT_EVENT))),
+          },
+          "Sign out",
+        )
+      : null,
   );
 };
 onRoute(drawNav);
@@ -63,3 +97,4 @@ onStreamState((s) => {
 matchMedia("(prefers-color-scheme: dark)").addEventListener("change", () => rerender());
 
 startRouter(document.getElementById("app")!);
+void readSession();

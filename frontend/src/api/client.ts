@@ -61,9 +61,15 @@ async function post<T>(url: string, body?: unknown): Promise<T> {
   });
 }
 
+/** Fired on `window` when the server answers 401: the dashboard goes to its sign-in page. */
+export const SIGNED_OUT_EVENT = "anycost:signed-out";
+
 async function request<T>(url: string, init: RequestInit): Promise<T> {
   const headers = { Accept: "application/json", ...CLIENT_HEADERS, ...(init.headers ?? {}) };
   const res = await fetch(url, { ...init, headers });
+  if (res.status === 401 && !url.startsWith("/api/session")) {
+    window.dispatchEvent(new CustomEvent(SIGNED_OUT_EVENT));
+  }
   if (!res.ok) {
     let detail: unknown = res.statusText;
     try {
@@ -73,7 +79,7 @@ async function request<T>(url: string, init: RequestInit): Promise<T> {
     }
     throw new ApiError(res.status, detail, url);
   }
-  return (await res.json()) as T;
+  return (res.status === 204 ? undefined : await res.json()) as T;
 }
 
 /** Filters of the runs table, shared by GET /api/runs and the CSV export. */
@@ -103,6 +109,10 @@ export interface SeriesQuery {
 
 export const api = {
   health: () => get<Json<"/api/health">>("/api/health"),
+  // -- the dashboard's sign-in (backend/api/routes/session.py): a cookie, not a stored token --
+  session: () => get<Json<"/api/session">>("/api/session"),
+  signIn: (token: string) => post<void>("/api/session", { token }),
+  signOut: () => request<void>("/api/session", { method: "DELETE" }),
   listRuns: (f: RunFilters = {}, limit = 1000, signal?: AbortSignal) =>
     get<Json<"/api/runs">>(withQuery("/api/runs", { ...runFilterQuery(f), limit }), signal),
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),

@@ -133,12 +133,57 @@ def test_openapi_declares_what_is_enforced(guarded, client: TestClient) -> None:
         assert ops[("POST", "/api/runs")] and ops[("DELETE", "/api/runs/{run_id}")]
         assert ops[("GET", "/api/runs")] is (auth == "all")
         assert ops[("GET", "/api/runs/{run_id}/stream")] is (auth == "all")
-        reads = [v for (m, p), v in ops.items() if m == "GET" and p != "/api/health"]
+        # open: health, and the sign-in that exchanges the token for a session cookie
+        assert not any(ops[(m, "/api/session")] for m in ("GET", "POST", "DELETE"))
+        open_paths = ("/api/health", "/api/session")
+        guarded_ops = {k: v for k, v in ops.items() if k[1] not in open_paths}
+        reads = [v for (m, p), v in guarded_ops.items() if m == "GET"]
         assert all(reads) if auth == "all" else not any(reads)
-        writes = [v for (m, _), v in ops.items() if m in ("POST", "PATCH", "DELETE")]
+        writes = [v for (m, _), v in guarded_ops.items() if m in ("POST", "PATCH", "DELETE")]
         assert writes and all(writes)
     assert not any(secured(client).values())  # no token: nothing to declare
 
 
 def test_no_token_configured_means_open_writes(client: TestClient) -> None:
     assert client.post("/api/runs", json={}).status_code == 201
+
+
+# ---- the dashboard's sign-in: POST /api/session sets a cookie every page request carries -------
+
+
+def test_signing_in_gives_a_cookie_that_opens_the_api_and_signing_out_ends_it(guarded) -> None:
+    c = guarded()
+    assert c.get("/api/session").json() == {"required": True, "signed_in": False}
+    assert c.get("/api/runs").status_code == 401
+    wrong = c.post("/api/session", json={"token": "guess"})
+    assert wrong.status_code == 401 and wrong.json()["detail"][0]["loc"] == ["body", "token"]
+    assert "anycost_session" not in c.cookies
+    assert c.post("/api/session", json={}).status_code == 422  # the field is named
+
+    right = c.post("/api/session", json={"token": TOKEN})
+    assert right.status_code == 204
+    cookie = right.headers["set-cookie"]
+    assert "HttpOnly" in cookie and "SameSite=strict" in cookie and "Max-Age" not in cookie
+    assert TOKEN not in cookie  # an HMAC of the token, not the token
+    assert c.get("/api/session").json() == {"required": True, "signed_in": True}
+    assert c.get("/api/runs").status_code == 200  # reads and writes, by the cookie alone
+    assert c.post("/api/runs", json={"name": "from the dashboard"}).status_code == 201
+
+    assert c.delete("/api/session").status_code == 204
+    assert c.get("/api/runs").status_code == 401
+    assert c.get("/api/session").json()["signed_in"] is False
+
+
+def test_another_sites_page_cannot_sign_in_and_a_forged_cookie_opens_nothing(guarded) -> None:
+    c = guarded()
+    r = c.post("/api/session", json={"token": TOKEN}, headers={"Origin": "https://evil.example"})
+    assert r.status_code == 403 and "set-cookie" not in r.headers
+    c.cookies.set("anycost_session", TOKEN)  # the token itself is not the session value
+    assert c.get("/api/runs").status_code == 401
+    c.cookies.set("anycost_session", "x" * 64)
+    assert c.get("/api/runs").status_code == 401
+
+
+def test_without_a_token_there_is_nothing_to_sign_in_to(client: TestClient) -> None:
+    assert client.get("/api/session").json() == {"required": False, "signed_in": True}
+    assert client.post("/api/session", json={"token": "any"}).status_code == 204
