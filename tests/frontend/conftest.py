@@ -16,8 +16,8 @@ import pytest
 # tests/ has no __init__.py: pytest puts this folder on sys.path (rootdir-relative imports).
 from dashboard_seed import seed_all
 from dashhelpers import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, Dashboard, serve  # noqa: F401
-from support.server import CLIENT_HEADERS
 from support.patience import patient
+from support.server import CLIENT_HEADERS
 
 
 @pytest.fixture(scope="session")

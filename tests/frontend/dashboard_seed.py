@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
-from support.server import CLIENT_HEADERS
 from support.patience import patient
+from support.server import CLIENT_HEADERS
 
 STEPS = 20_000
 EVAL_EVERY = 2_000

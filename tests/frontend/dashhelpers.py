@@ -4,8 +4,6 @@ name no other test folder uses."""
 
 from __future__ import annotations
 
-from support.paths import REPO
-
 import contextlib
 import shutil
 import subprocess
@@ -16,8 +14,8 @@ from pathlib import Path
 import httpx
 import pytest
 from dashboard_seed import SeededRun
+from support.paths import REPO
 from support.server import ServerProcess
-from support.patience import patient
 
 DIST = REPO / "frontend" / "dist"
 ARTIFACTS = REPO / "test-artifacts"

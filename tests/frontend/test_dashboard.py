@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support.patience import patient
 from dashhelpers import Dashboard
+from support.patience import patient
 
 # slow: a real `anycost serve` and Chromium
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
@@ -168,7 +168,9 @@ def test_run_charts_zoom_together(page, dashboard: Dashboard) -> None:
     page.goto(f"{dashboard.url}/runs/{run.id}?smooth=0")
     page.locator('.chart-card[data-key="eval/penalty"] canvas').wait_for()
     full = x_range(page, "eval/penalty")
-    box = page.locator('.chart-card[data-key="eval/reward"] .u-over').bounding_box()
+    over = page.locator('.chart-card[data-key="eval/reward"] .u-over')
+    over.scroll_into_view_if_needed()  # as a user scrolls to the chart before dragging on it
+    box = over.bounding_box()
     y = box["y"] + box["height"] / 2
     page.mouse.move(box["x"] + box["width"] * 0.3, y)
     page.mouse.down()
@@ -443,3 +445,36 @@ def test_run_page_drops_points_a_resumed_trainer_rewound(page, dashboard: Dashbo
     dashboard.api.post(f"/api/runs/{run['id']}/metrics", json=again).raise_for_status()
     page.wait_for_function(f"{points} === '6'", timeout=patient(5000))
     assert page.locator('td[data-latest="reward"]').inner_text() == "0.250"
+
+
+def test_tags_notes_and_delete_from_the_run_page(page, dashboard: Dashboard) -> None:
+    api = dashboard.api
+    run = api.post("/api/runs", json={"name": "to-curate", "tags": ["draft"]}).json()
+    api.patch(f"/api/runs/{run['id']}", json={"status": "succeeded"})
+    stored = lambda: api.get(f"/api/runs/{run['id']}").json()  # noqa: E731
+    page.goto(f"{dashboard.url}/runs/{run['id']}")
+
+    page.fill("input[name=add-tag]", "keep")
+    page.press("input[name=add-tag]", "Enter")
+    page.locator('.tag[data-tag="keep"]').wait_for()
+    page.click('.tag[data-tag="draft"] .chip-x')
+    page.locator('.tag[data-tag="draft"]').wait_for(state="detached")
+    assert stored()["tags"] == ["keep"]
+
+    page.fill("textarea[name=notes]", "diverged at 40k")
+    page.click("button[name=save-notes]")
+    page.wait_for_function(
+        f"fetch('/api/runs/{run['id']}').then(r => r.json()).then(r => r.notes === 'diverged at 40k')"
+    )
+
+    asked: list[str] = []
+    page.once("dialog", lambda d: (asked.append(d.message), d.accept()))
+    page.click("button[name=delete-run]")
+    page.wait_for_url(f"{dashboard.url}/runs")
+    assert "cannot be undone" in asked[0] and f"#{run['id']}" in asked[0]
+    assert api.get(f"/api/runs/{run['id']}").status_code == 404
+
+    # a run that is still training cannot be deleted from its page
+    live = next(r for r in dashboard.runs if r.task == "humanoid-stand")
+    page.goto(f"{dashboard.url}/runs/{live.id}")
+    assert page.locator("button[name=delete-run]").is_disabled()

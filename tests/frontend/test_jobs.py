@@ -13,8 +13,8 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from dashhelpers import serve
-from support.server import CLIENT_HEADERS
 from support.patience import patient
+from support.server import CLIENT_HEADERS
 
 # slow: a real `anycost serve`, its trainers and Chromium
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
@@ -34,7 +34,9 @@ TINY = {
     "seq_len": "3",
     "num_samples": "4",
 }
-JOB_START_S = patient(60)  # a trainer process imports torch and MuJoCo first: slow on a busy 2-core box
+JOB_START_S = patient(
+    60
+)  # a trainer process imports torch and MuJoCo first: slow on a busy 2-core box
 
 
 @pytest.fixture(scope="module")

@@ -118,6 +118,13 @@ export const api = {
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),
   getRun: (id: number, signal?: AbortSignal) =>
     get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),
+  updateRun: (id: number, body: { tags?: string[]; notes?: string; name?: string }) =>
+    request<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, {
+      method: "PATCH",
+      body: JSON.stringify(body),
+      headers: { "Content-Type": "application/json" },
+    }),
+  deleteRun: (id: number) => request<void>(`/api/runs/${id}`, { method: "DELETE" }),
   metricKeys: (id: number) =>
     get<Json<"/api/runs/{run_id}/metric-keys">>(`/api/runs/${id}/metric-keys`),
   runMetrics: (id: number, q: SeriesQuery = {}, signal?: AbortSignal) =>

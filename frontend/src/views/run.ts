@@ -20,6 +20,7 @@ import {
   paramText,
   progress,
 } from "../lib/runs";
+import { curateControls } from "./run-curate";
 import { setQuery, type RouteContext } from "../router";
 import { chartControls, readChartState } from "../ui/controls";
 import { debounce, h, mount, progressBar, statusBadge } from "../ui/dom";
@@ -156,14 +157,11 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
             ),
         ),
       ),
-      run.tags.length
-        ? h(
-            "div",
-            { class: "tags" },
-            run.tags.map((t) => h("span", { class: "tag" }, t)),
-          )
-        : null,
-      run.notes ? h("p", { class: "muted" }, run.notes) : null,
+      curateControls(run, (saved) => {
+        run = saved;
+        renderHeader();
+        renderConfig();
+      }), // tags, notes, delete (views/run-curate.ts)
       provenanceTable(run),
     );
   };

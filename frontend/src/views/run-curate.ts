@@ -1,0 +1,104 @@
+/**
+ * Curating a run from its page: add and remove tags, write notes, delete the run (after a
+ * confirmation naming what goes with it). Each change is a PATCH or DELETE of /api/runs/{id};
+ * `changed` receives the run as the server stored it, so the page shows what is saved.
+ */
+
+import { ApiError, api } from "../api/client";
+import type { RunDetail } from "../api/types";
+import { navigate } from "../router";
+import { h } from "../ui/dom";
+
+const ACTIVE = new Set(["queued", "running"]);
+
+export function curateControls(run: RunDetail, changed: (run: RunDetail) => void): HTMLElement {
+  const message = h("p", { class: "error curate-error", role: "alert" });
+  const save = async (body: { tags?: string[]; notes?: string }) => {
+    message.textContent = "";
+    try {
+      changed(await api.updateRun(run.id, body));
+    } catch (e) {
+      message.textContent = `Not saved: ${e instanceof ApiError ? JSON.stringify(e.detail) : e}`;
+    }
+  };
+
+  const addTag = h("input", {
+    type: "text",
+    name: "add-tag",
+    placeholder: "add a tag ⏎",
+    onkeydown: (ev: KeyboardEvent) => {
+      const input = ev.target as HTMLInputElement;
+      const tag = input.value.trim();
+      if (ev.key !== "Enter" || !tag) return;
+      if (!run.tags.includes(tag)) void save({ tags: [...run.tags, tag] });
+      input.value = "";
+    },
+  });
+  const tags = h(
+    "div",
+    { class: "tags" },
+    run.tags.map((t) =>
+      h(
+        "span",
+        { class: "tag", "data-tag": t },
+        t,
+        h(
+          "button",
+          {
+            type: "button",
+            class: "chip-x",
+            title: `remove the tag ${t}`,
+            onclick: () => void save({ tags: run.tags.filter((x) => x !== t) }),
+          },
+          "×",
+        ),
+      ),
+    ),
+    addTag,
+  );
+
+  const notes = h("textarea", { name: "notes", rows: 2, placeholder: "notes…" });
+  notes.value = run.notes ?? "";
+  const saveNotes = h(
+    "button",
+    {
+      type: "button",
+      name: "save-notes",
+      class: "button",
+      onclick: () => void save({ notes: notes.value }),
+    },
+    "Save notes",
+  );
+
+  const active = ACTIVE.has(run.status);
+  const del = h(
+    "button",
+    {
+      type: "button",
+      name: "delete-run",
+      class: "button danger",
+      disabled: active,
+      title: active ? "cancel its job first: a running trainer still writes to it" : "",
+      onclick: async () => {
+        const what = `Delete run #${run.id}${run.name ? ` (${run.name})` : ""} with its metrics, params, events and files? This cannot be undone.`;
+        if (!confirm(what)) return;
+        try {
+          await api.deleteRun(run.id);
+          navigate("/runs");
+        } catch (e) {
+          message.textContent = `Not deleted: ${e instanceof ApiError ? JSON.stringify(e.detail) : e}`;
+        }
+      },
+    },
+    "Delete run",
+  );
+
+  return h(
+    "div",
+    { class: "curate" },
+    tags,
+    h("div", { class: "curate-notes" }, notes, saveNotes),
+    h("div", { class: "curate-actions" }, del),
+    message,
+  );
+}
