@@ -206,6 +206,13 @@ def test_compare_seed_band_matches_store(page, dashboard: Dashboard) -> None:
     runs = [r for r in api_runs(dashboard) if r["id"] in ids and r["method"] == "constrained"]
     values = [latest(r, "eval/reward") for r in runs]
     assert int(cell.get_attribute("data-n")) == len(values) == 3
+    # the params that set the runs apart, and only those: one column per run
+    diff = page.locator(".params-diff")
+    assert {"method", "seed", "bound"} <= set(
+        diff.locator("tr[data-param]").evaluate_all("els => els.map(e => e.dataset.param)")
+    )
+    assert diff.locator('tr[data-param="task"]').count() == 0  # the same in every run
+    assert diff.locator('tr[data-param="method"] td').count() == len(ids)
     assert float(cell.get_attribute("data-mean")) == pytest.approx(
         statistics.fmean(values), abs=1e-12
     )

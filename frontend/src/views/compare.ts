@@ -9,6 +9,7 @@ import { subscribe } from "../api/stream";
 import type { Run } from "../api/types";
 import { ChartGroup, forLog, type Columns, type LineSpec } from "../charts/timeseries";
 import { color } from "../charts/theme";
+import { paramsDiff } from "../lib/params-diff";
 import { aggregateSeeds, meanStd } from "../lib/aggregate";
 import { CurveSet, chartColumns } from "../lib/curves";
 import { ema } from "../lib/ema";
@@ -73,6 +74,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   const header = h("div", { class: "toolbar" });
   const controls = chartControls(st, () => renderCharts());
   const summary = h("section", { class: "card" });
+  const diffCard = h("section", { class: "card params-diff" });
   const chartsEl = h("div", { class: "chart-grid wide" });
   const error = h("div", { class: "error", hidden: true });
   mount(
@@ -82,6 +84,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     header,
     h("div", { class: "toolbar" }, controls),
     summary,
+    diffCard,
     chartsEl,
   );
 
@@ -331,9 +334,56 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     }
   };
 
+  // What sets the runs apart (lib/params-diff.ts): only the params that differ, runs as columns,
+  // a value unlike the first run's highlighted.
+  const renderDiff = () => {
+    const d = paramsDiff(runs);
+    diffCard.hidden = runs.length < 2;
+    mount(
+      diffCard,
+      h("h2", null, "Params that differ"),
+      d.rows.length
+        ? h(
+            "div",
+            { class: "kv-scroll" },
+            h(
+              "table",
+              { class: "data" },
+              h(
+                "thead",
+                null,
+                h(
+                  "tr",
+                  null,
+                  h("th", null, "param"),
+                  runs.map((r) => h("th", null, h("a", { href: `/runs/${r.id}` }, `#${r.id}`))),
+                ),
+              ),
+              h(
+                "tbody",
+                null,
+                d.rows.map((row) =>
+                  h(
+                    "tr",
+                    { dataset: { param: row.key } },
+                    h("th", null, row.key),
+                    row.values.map((v, i) =>
+                      h("td", { class: row.differsFromFirst[i] ? "mono differs" : "mono" }, v),
+                    ),
+                  ),
+                ),
+              ),
+            ),
+          )
+        : h("p", { class: "muted" }, "The runs share every param."),
+      h("p", { class: "muted small" }, `${d.same} params are the same in every run.`),
+    );
+  };
+
   const renderAll = () => {
     renderHeader();
     renderSummary();
+    renderDiff();
     renderCharts();
   };
 
