@@ -485,3 +485,41 @@ def test_tags_notes_and_delete_from_the_run_page(page, dashboard: Dashboard) -> 
     live = next(r for r in dashboard.runs if r.task == "humanoid-stand")
     page.goto(f"{dashboard.url}/runs/{live.id}")
     assert page.locator("button[name=delete-run]").is_disabled()
+
+
+def test_filter_by_tag_then_tag_and_delete_the_selection(page, dashboard: Dashboard) -> None:
+    api = dashboard.api
+    made = [api.post("/api/runs", json={"name": f"batch-{i}", "tags": ["batch"]}).json() for i in range(3)]  # fmt: skip
+    for r in made[:2]:
+        api.patch(f"/api/runs/{r['id']}", json={"status": "succeeded"})
+    training = made[2]  # still "running": a bulk delete leaves it
+
+    page.goto(f"{dashboard.url}/runs?tag=batch")
+    rows = page.locator(".runs-table tbody tr[data-run-id]")
+    page.wait_for_function(
+        "document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === 3"
+    )
+    assert sorted(int(i) for i in rows.evaluate_all("els => els.map(e => e.dataset.runId)")) == [
+        r["id"] for r in made
+    ]
+    for r in made:
+        page.check(f'.runs-table tr[data-run-id="{r["id"]}"] input[type=checkbox]')
+    assert page.locator(".bulk-bar").inner_text().startswith("3 selected")
+
+    page.once("dialog", lambda d: d.accept("reviewed"))
+    page.click("button[name=bulk-tag]")
+    page.locator(".bulk-note", has_text="tagged 3 runs").wait_for()
+    assert all(
+        api.get(f"/api/runs/{r['id']}").json()["tags"] == ["batch", "reviewed"] for r in made
+    )
+
+    asked: list[str] = []
+    page.once("dialog", lambda d: (asked.append(d.message), d.accept()))
+    page.click("button[name=bulk-delete]")
+    page.locator(".bulk-note", has_text="deleted 2 runs").wait_for()
+    assert "Delete 2 runs" in asked[0] and "1 still queued or training stay" in asked[0]
+    assert [api.get(f"/api/runs/{r['id']}").status_code for r in made] == [404, 404, 200]
+    page.wait_for_function(
+        "document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === 1"
+    )
+    api.delete(f"/api/runs/{training['id']}")  # the other tests' data set as it was

@@ -92,10 +92,19 @@ export interface RunFilters {
   run_ids?: readonly number[];
   /** param name → exact value, sent as `param.<name>=<value>` */
   params?: Record<string, string>;
+  /** runs carrying this tag */
+  tag?: string;
 }
 
 export function runFilterQuery(f: RunFilters): Query {
-  const q: Query = { q: f.q, status: f.status, task: f.task, method: f.method, run_ids: f.run_ids };
+  const q: Query = {
+    q: f.q,
+    status: f.status,
+    task: f.task,
+    method: f.method,
+    run_ids: f.run_ids,
+    tag: f.tag,
+  };
   for (const [k, v] of Object.entries(f.params ?? {})) q[`param.${k}`] = v;
   return q;
 }

@@ -23,6 +23,7 @@ import {
   summaryKeys,
 } from "../lib/runs";
 import { setQuery, type RouteContext } from "../router";
+import { bulkBar } from "./runs-bulk";
 import { getSelection, setSelection } from "../ui/selection";
 import { debounce, h, mount, progressBar, statusBadge, throttle } from "../ui/dom";
 
@@ -201,6 +202,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     task: query.get("task") ?? "",
     method: query.get("method") ?? "",
     params: parseParamFilter(query.get("param") ?? ""),
+    tag: query.get("tag") ?? "",
   };
   let sort = query.get("sort") ?? "-id";
   let metricCols: string[] = (
@@ -228,6 +230,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       .map(([k, v]) => `${k}=${v}`)
       .join(",");
     if (p) q.set("param", p);
+    if (filters.tag) q.set("tag", filters.tag);
     if (sort !== "-id") q.set("sort", sort);
     setQuery(q);
   };
@@ -274,6 +277,18 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       reload();
     },
   });
+  const tagIn = h("input", {
+    type: "text",
+    name: "tag",
+    placeholder: "tag",
+    title: "only runs with this tag",
+    value: filters.tag,
+    class: "tag-filter",
+    onchange: (e: Event) => {
+      filters.tag = (e.target as HTMLInputElement).value.trim();
+      reload();
+    },
+  });
   const csv = h(
     "a",
     { class: "button", href: api.runsCsvUrl(filters), download: "runs.csv" },
@@ -284,6 +299,15 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   const info = h("span", { class: "muted" });
   const table = h("table", { class: "runs-table" });
   const error = h("div", { class: "error", hidden: true });
+  // tag or delete the selected runs (views/runs-bulk.ts)
+  const bulk = bulkBar(
+    () => runs.filter((r) => selected.has(r.id)),
+    (deleted) => {
+      for (const id of deleted) selected.delete(id);
+      updateCompare();
+      reload();
+    },
+  );
 
   mount(
     root,
@@ -295,11 +319,13 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       taskSel,
       methodSel,
       paramIn,
+      tagIn,
       colPicker,
       csv,
       compareBtn,
     ),
     error,
+    bulk.el,
     h("div", { class: "table-wrap" }, table),
     h("div", { class: "muted small footer-line" }, info),
   );
@@ -347,6 +373,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   };
 
   const updateCompare = () => {
+    bulk.update();
     const ids = [...selected];
     setSelection(ids);
     compareBtn.setAttribute("href", `/compare?ids=${ids.join(",")}`);
@@ -483,6 +510,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       filters.status ||
       filters.task ||
       filters.method ||
+      filters.tag ||
       Object.keys(filters.params ?? {}).length,
     );
 
@@ -512,6 +540,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     renderFacets();
     renderColPicker();
     renderTable();
+    bulk.update(); // a selection kept from before names runs only now loaded
   };
   const reload = () => {
     syncUrl();
