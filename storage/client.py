@@ -11,8 +11,10 @@ your own script").
 The run is created when ``start_run`` returns and shows on the dashboard at once. It ends
 ``succeeded`` when the ``with`` block is left normally, ``failed`` when an exception leaves it
 (its message is the run's last event), and ``killed`` on Ctrl-C or SIGTERM (the script then exits
-as it would have: KeyboardInterrupt, or exit status 143). A run used without ``with`` ends by
-``run.end()``, or at interpreter exit (``failed`` if an uncaught exception ended the script).
+as it would have: KeyboardInterrupt, or exit status 143); ``sys.exit(0)`` in the block counts
+as success, any other exit status as failure. A run used without ``with`` ends by ``run.end()``,
+or at interpreter exit: ``failed`` if an uncaught exception ended the script, else ``succeeded``
+(Python does not tell an exit handler the status ``sys.exit(n)`` gave: use ``with`` for that).
 
 Underneath is the trainer's own Tracker (storage/tracker.py): ``log_*`` calls only buffer;
 batches are sent from a thread, retried, and kept on disk while the server is away.
@@ -154,9 +156,9 @@ class ActiveRun:
         if self.status != "running":
             return
         self.status = status
+        self._release()  # first: a SIGTERM from here on ends the script, not a half-ended run
         if self._sampler is not None:
             self._sampler.stop()
-        self._release()
         try:
             if message:
                 self.tracker.log_event("error" if status == "failed" else status, {"message": message})  # fmt: skip
@@ -170,12 +172,7 @@ class ActiveRun:
     def __exit__(
         self, kind: type[BaseException] | None, exc: BaseException | None, tb: types.TracebackType | None
     ) -> None:  # fmt: skip
-        if exc is None:
-            self.end("succeeded")
-        elif isinstance(exc, _Terminated | KeyboardInterrupt):
-            self.end("killed", "SIGTERM" if isinstance(exc, _Terminated) else "KeyboardInterrupt")
-        else:
-            self.end("failed", f"{type(exc).__name__}: {exc}")
+        self.end(*_outcome(exc))
 
     # --- signals and interpreter exit ----------------------------------------------------------
     def _catch_sigterm(self) -> None:
@@ -204,13 +201,22 @@ class ActiveRun:
         self._previous_excepthook(kind, exc, tb)
 
     def _end_at_exit(self) -> None:
-        exc = self._uncaught
-        if exc is None:
-            self.end("succeeded")
-        elif isinstance(exc, _Terminated | KeyboardInterrupt):
-            self.end("killed", type(exc).__name__)
-        else:
-            self.end("failed", f"{type(exc).__name__}: {exc}")
+        self.end(*_outcome(self._uncaught))
+
+
+def _outcome(exc: BaseException | None) -> tuple[str, str | None]:
+    """(status, message) of a run the script left with `exc` (None: normally)."""
+    if exc is None:
+        return "succeeded", None
+    if isinstance(exc, _Terminated):
+        return "killed", "SIGTERM"
+    if isinstance(exc, KeyboardInterrupt):
+        return "killed", "KeyboardInterrupt"
+    if isinstance(exc, SystemExit):  # sys.exit(): its code says how the script ended
+        if exc.code in (None, 0):
+            return "succeeded", None
+        return "failed", f"SystemExit: exit status {exc.code}"
+    return "failed", f"{type(exc).__name__}: {exc}"
 
 
 def _tag_list(tags: Iterable[str] | Mapping[str, Any]) -> list[str]:

@@ -32,7 +32,10 @@ PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@12
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """pytest-timeout's limit, from a test's `timeout` marker or the ini file, is a deadline like
     any other: SLACK times it (support/patience.py says why)."""
-    default = config.getoption("timeout", None) or config.getini("timeout")
+    given = config.getoption("timeout", None)  # --timeout, then PYTEST_TIMEOUT (0: no limit)
+    if given is None:
+        given = os.environ.get("PYTEST_TIMEOUT")
+    default = given if given is not None else config.getini("timeout")
     for item in items:
         marker = item.get_closest_marker("timeout")
         kwargs = dict(marker.kwargs) if marker else {}

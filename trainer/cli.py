@@ -132,7 +132,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     print(f"run {tracker.run_id}: {cfg.task} {cfg.method} seed {cfg.seed}", flush=True)
     try:
-        tracker.log_params({**config, "provenance": collect_provenance()})
+        # the first attempt's provenance stays: a resumed attempt is the same run's code
+        provenance = {} if args.resume else {"provenance": collect_provenance()}
+        tracker.log_params({**config, **provenance})
         trainer = Trainer(cfg, tracker)
         if args.resume and not trainer.resume():
             print(f"run {tracker.run_id} has no checkpoint; starting from step 0", flush=True)

@@ -204,7 +204,10 @@ class Trainer:
             status = "cancelled" if stop else "succeeded"
             self.tracker.set_status(status)
             if self.cfg.checkpoint_replay:  # after the status: the larger write comes last
-                self.save_replay()
+                try:
+                    self.save_replay()
+                except Exception as e:  # the run is done either way: a resume refills instead
+                    self._print(f"replay not saved ({type(e).__name__}: {e}); a resume refills it")
             ignored = f" (ignored {stop.repeats} more {stop.requested})" if stop.repeats else ""
         self._print(f"{status} at step {self.env_steps}{ignored}")
         return status

@@ -181,7 +181,8 @@ class SequenceReplay:
         stored = [arrays[f"episode_{i}"] for i in range(len(self.rings))]
         shift = max((int(e.max()) for e in stored if len(e)), default=0) + 2
         for i, ring in enumerate(self.rings):
-            ring.refill(arrays[f"rows_{i}"].astype(np.float32), stored[i].astype(np.int64) - shift)
+            rows = arrays[f"rows_{i}"].astype(np.float32, copy=False)  # float32 as saved: no copy
+            ring.refill(rows, stored[i].astype(np.int64, copy=False) - shift)
         self.added = int(arrays["added"])
         return len(self)
 

@@ -13,9 +13,11 @@ One ASGI middleware checks every request before any route sees it, in this order
    write under /api, and with ``ANYCOST_AUTH=all`` (the default when a token is set) for every
    read under /api too; ``/api/health``, ``/api/session``, the dashboard's files and the API docs
    stay open. Otherwise 401. The dashboard signs in once (``POST /api/session`` with the token)
-   and then sends the session cookie instead: an HMAC of the token, HttpOnly and SameSite=Strict,
-   so every request a page makes carries it (fetch, the live EventSource, file and CSV links),
-   no script can read it, and no other site's page can send it.
+   and then sends a session cookie instead (``Sessions``): a random id this server process
+   keeps (signing out forgets it; a restart forgets them all), HttpOnly and SameSite=Strict, so
+   every request a page makes carries it (fetch, the live EventSource, file and CSV links), no
+   script can read it and no other site's page can send it; named by the port, so two servers
+   on one host keep their own.
 
 ``install`` also rewrites the OpenAPI document's ``security`` from the same ``needs_token``
 predicate, so the schema declares exactly what is enforced.
@@ -23,16 +25,18 @@ predicate, so the schema declares exactly what is enforced.
 
 from __future__ import annotations
 
-import hashlib
 import hmac
+import secrets
+import threading
+import time
 from collections.abc import Awaitable, Callable, MutableMapping
-from dataclasses import dataclass
-from http.cookies import CookieError, SimpleCookie
+from dataclasses import dataclass, field
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
 from fastapi import FastAPI
 from starlette.datastructures import Headers
+from starlette.requests import cookie_parser
 from starlette.responses import JSONResponse
 
 from backend.settings import Settings
@@ -47,7 +51,46 @@ _ANY_ADDRESS = frozenset({"", "0.0.0.0", "::", "[::]"})
 _DEFAULT_PORTS = {"http": "80", "https": "443"}
 BEARER = "bearerAuth"
 
+SESSION_LIFETIME_S = 7 * 24 * 3600.0
+"""how long a sign-in lasts at most, browser open or not (a copied cookie stops working then)"""
+
 Scope = MutableMapping[str, Any]
+
+
+class Sessions:
+    """The signed-in browsers of this server process: random ids, each with its expiry."""
+
+    def __init__(self, lifetime_s: float = SESSION_LIFETIME_S) -> None:
+        self.lifetime_s = lifetime_s
+        self._expiry: dict[str, float] = {}
+        self._lock = threading.Lock()
+
+    def new(self) -> str:
+        sid = secrets.token_urlsafe(32)
+        with self._lock:
+            now = time.monotonic()
+            self._expiry = {k: t for k, t in self._expiry.items() if t > now}  # drop stale ones
+            self._expiry[sid] = now + self.lifetime_s
+        return sid
+
+    def valid(self, sid: str) -> bool:
+        with self._lock:
+            expiry = self._expiry.get(sid)
+        return expiry is not None and expiry > time.monotonic()
+
+    def end(self, sid: str) -> None:
+        with self._lock:
+            self._expiry.pop(sid, None)
+
+
+def session_cookie_name(headers: Headers) -> str:
+    """`anycost_session_<port>`: cookies are per host, not per port, so two servers on one
+    machine would otherwise overwrite each other's sign-in."""
+    host = headers.get("host", "")
+    port = host.rsplit(":", 1)[1] if ":" in host.rsplit("]", 1)[-1] else ""
+    return f"{SESSION_COOKIE}_{port or 'default'}"
+
+
 ASGIApp = Callable[[Scope, Callable, Callable], Awaitable[None]]
 
 
@@ -83,6 +126,8 @@ class Policy:
     token: str | None
     auth: Literal["writes", "all"]
     """which requests under /api need the token (when one is set)"""
+    sessions: Sessions = field(default_factory=lambda: Sessions())
+    """the dashboard's signed-in browsers"""
 
     @classmethod
     def of(cls, settings: Settings) -> Policy:
@@ -93,7 +138,7 @@ class Policy:
             o.strip().lower().rstrip("/") for o in settings.allowed_origins.split(",") if o.strip()
         )
         assert settings.auth is not None  # Settings' validator picks it from the token
-        return cls(frozenset(hosts), origins, settings.api_token, settings.auth)
+        return cls(frozenset(hosts), origins, settings.api_token, settings.auth, Sessions())
 
     def needs_token(self, method: str, path: str) -> bool:
         """Does `method path` need the bearer token? (Also what the OpenAPI declares.)"""
@@ -133,25 +178,18 @@ class Policy:
         )
 
     # --- the dashboard's session cookie ------------------------------------------------------
-    def session_value(self) -> str:
-        """The cookie a signed-in browser holds: derived from the token, so that a new token
-        signs every browser out, and the cookie is not the token a script could send."""
-        assert self.token is not None
-        return hmac.new(self.token.encode(), b"anycost dashboard session", hashlib.sha256).hexdigest()  # fmt: skip
-
     def session_ok(self, headers: Headers) -> bool:
-        """The request carries this server's session cookie."""
+        """The request carries a live session of this server."""
         if self.token is None:
             return False
-        jar = SimpleCookie()
-        try:
-            jar.load(headers.get("cookie", ""))
-        except CookieError:
-            return False
-        given = jar.get(SESSION_COOKIE)
-        return given is not None and hmac.compare_digest(
-            given.value.encode(), self.session_value().encode()
-        )
+        # Starlette's parser, not http.cookies: that one stops at the first cookie it cannot
+        # read, and other apps on localhost share the jar (a JSON-valued cookie is enough).
+        given = cookie_parser(headers.get("cookie", "")).get(session_cookie_name(headers))
+        return given is not None and self.sessions.valid(given)
+
+    def bearer_ok(self, headers: Headers) -> bool:
+        scheme, _, given = headers.get("authorization", "").partition(" ")
+        return scheme.lower() == "bearer" and self.token_matches(given)
 
     def token_matches(self, given: str) -> bool:
         return self.token is not None and hmac.compare_digest(given.encode(), self.token.encode())
@@ -169,12 +207,10 @@ class Policy:
         if not self.needs_token(method, path):
             return None
         assert self.token is not None
-        scheme, _, given = headers.get("authorization", "").partition(" ")
         # Constant-time comparison: the token is the only thing guarding the API.
-        if scheme.lower() == "bearer" and hmac.compare_digest(given.encode(), self.token.encode()):
+        if self.bearer_ok(headers) or self.session_ok(headers):
             return None
-        if self.session_ok(headers):
-            return None
+        given = headers.get("authorization", "").partition(" ")[2]
         what = "missing bearer token" if not given else "wrong bearer token"
         scope = "writes" if self.auth == "writes" else "requests under /api"
         return f"{what}: {scope} need 'Authorization: Bearer <ANYCOST_API_TOKEN>'"

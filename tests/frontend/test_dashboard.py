@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 from dashhelpers import Dashboard
+from support.jobs import wait_for
 from support.patience import patient
 
 # slow: a real `anycost serve` and Chromium
@@ -470,9 +471,7 @@ def test_tags_notes_and_delete_from_the_run_page(page, dashboard: Dashboard) -> 
 
     page.fill("textarea[name=notes]", "diverged at 40k")
     page.click("button[name=save-notes]")
-    page.wait_for_function(
-        f"fetch('/api/runs/{run['id']}').then(r => r.json()).then(r => r.notes === 'diverged at 40k')"
-    )
+    wait_for(lambda: stored()["notes"] == "diverged at 40k", 10, "the notes to be saved")
 
     asked: list[str] = []
     page.once("dialog", lambda d: (asked.append(d.message), d.accept()))

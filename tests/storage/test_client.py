@@ -5,7 +5,6 @@ it logs lands in the store, and the run ends succeeded, failed (with the message
 from __future__ import annotations
 
 import os
-import shlex
 import signal
 import subprocess
 import sys
@@ -85,7 +84,8 @@ def test_a_run_records_its_provenance_and_system_metrics(uri: str, tmp_path: Pat
         time.sleep(1.0)
     store = _store(tmp_path)
     params = store.get_params(run.id)
-    assert params["provenance.python"] and params["provenance.command"] == shlex.join(sys.orig_argv)
+    assert params["provenance.python"] and params["provenance.host"]
+    assert params["provenance.command"]  # its content: tests/storage/test_provenance.py
     assert len(_steps(store, run.id, "sys/rss_mb")) >= 2  # sampled on its own thread
     store.close()
 
@@ -125,6 +125,18 @@ def test_ctrl_c_kills_the_run(uri: str, tmp_path: Path) -> None:
         raise KeyboardInterrupt
     store = _store(tmp_path)
     assert store.get_run(run.id).status == "killed"
+    store.close()
+
+
+@pytest.mark.parametrize(("code", "status"), [(0, "succeeded"), (None, "succeeded"), (2, "failed")])
+def test_sys_exit_in_the_block_ends_the_run_by_its_status(
+    uri: str, tmp_path: Path, code: int | None, status: str
+) -> None:
+    run = anycost.start_run(tracking_uri=uri, data_dir=tmp_path)
+    with pytest.raises(SystemExit), run:
+        sys.exit(code)  # argparse's --help, a CLI's error exit
+    store = _store(tmp_path)
+    assert store.get_run(run.id).status == status
     store.close()
 
 

@@ -3,6 +3,7 @@ metrics (storage/system_metrics.py), read off this checkout and this process."""
 
 from __future__ import annotations
 
+import os
 import platform
 import shlex
 import subprocess
@@ -28,7 +29,22 @@ def test_provenance_names_the_commit_the_command_and_the_versions() -> None:
     assert got["git_dirty"] == ("true" if status.stdout.strip() else "false")
     assert got["python"] == platform.python_version()
     assert got["torch"] and got["mujoco"] and got["numpy"] and got["host"]
-    assert got["command"] == shlex.join(sys.orig_argv)  # this process's own command line
+
+
+def test_the_command_line_is_recorded_with_its_secrets_masked(tmp_path: Path) -> None:
+    """A script run with a known command line: what it was started with, secrets masked."""
+    script = tmp_path / "train.py"
+    script.write_text("from storage.provenance import collect; print(collect()['command'])")
+    argv = [sys.executable, str(script), "--lr", "3e-4", "--api-token", "s3cret",
+            "--db=postgresql://me:pw@db:5432/x", "--wandb-key=abc", "out dir"]  # fmt: skip
+    done = subprocess.run(
+        argv, capture_output=True, text=True, check=True, cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )  # fmt: skip
+    recorded = shlex.split(done.stdout.strip())
+    assert recorded == [sys.executable, str(script), "--lr", "3e-4", "--api-token", "***",
+                        "--db=postgresql://me:***@db:5432/x", "--wandb-key=***", "out dir"]  # fmt: skip
+    assert "s3cret" not in done.stdout and "pw@" not in done.stdout
 
 
 def test_outside_a_checkout_there_is_no_commit(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from storage import Store
 from storage.tracker import Tracker
 from trainer.checkpoint import CheckpointError, load_replay, save_replay
 from trainer.config import TrainConfig
@@ -62,12 +63,12 @@ def test_a_saved_replay_comes_back_oldest_first_in_its_streams(tmp_path: Path) -
 
 def test_restored_episodes_never_join_new_ones_into_a_sequence(tmp_path: Path) -> None:
     old = _replay(capacity=200, streams=1)
-    old.add(_transitions(0, 14))  # episodes 0 and 1
+    old.add(_transitions(0, 14, episode_len=100))  # one episode, id 0, cut by the stop
     new = _replay(capacity=200, streams=1)
     new.load_state_arrays(_round_trip(old, tmp_path))
     _, ids = new.rings[0].rows_oldest_first()
-    assert ids.max() <= -2 and len(set(ids.tolist())) == 2  # distinct, below any actor's id
-    new.add(_transitions(0, 14))  # an actor restarted: its episodes are 0 and 1 again
+    assert set(ids.tolist()) == {-2}  # below any id an actor assigns
+    new.add(_transitions(100, 14, episode_len=1000))  # a restarted actor: episode 0 again
     rows = new.sample(400, 4)["reward"]  # [T, B]
     # every sampled sequence counts up by one: none spans the restored/new boundary
     np.testing.assert_array_equal(np.diff(rows, axis=0), np.ones((3, 400)))
@@ -149,3 +150,19 @@ def test_a_resumed_run_learns_on_at_once_from_the_saved_replay(
         assert "replay of" not in out
         assert len(second.replay) == 200
         assert more == 400 - (200 + 50) + 1  # waited for learning_starts fresh steps
+
+
+@pytest.mark.slow  # trains (in this process)
+def test_a_replay_that_cannot_be_saved_leaves_the_run_succeeded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def disk_full(self: Trainer) -> str:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Trainer, "save_replay", disk_full)
+    trainer, out = _attempt(tmp_path / "anycost.db", None, False, steps=120)
+    assert "replay not saved (OSError" in out and "a resume refills it" in out
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    assert store.get_run(trainer.tracker.run_id).status == "succeeded"
+    assert [a.kind for a in store.list_artifacts(trainer.tracker.run_id)] == ["checkpoint"]
+    store.close()

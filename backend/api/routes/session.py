@@ -1,17 +1,19 @@
 """The dashboard's sign-in: /api/session (backend/api/security.py says what the cookie is).
 
 GET says whether this server needs a token and whether the caller is signed in; POST with the
-token sets the session cookie (for the browser session: no expiry date), DELETE removes it. With
-no token configured there is nothing to sign in to: GET says so, POST and DELETE do nothing.
+token starts a session and sets its cookie (for the browser session: no expiry date; the server
+ends it after SESSION_LIFETIME_S), DELETE ends it on the server and removes the cookie. With no
+token configured there is nothing to sign in to: GET says so, POST and DELETE do nothing.
 """
 
 from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
+from starlette.requests import cookie_parser
 
 from backend.api.schemas.session import SessionIn, SessionPublic
-from backend.api.security import SESSION_COOKIE, SESSION_PATH, Policy
+from backend.api.security import SESSION_PATH, Policy, session_cookie_name
 from storage.protocol import API_PREFIX
 
 router = APIRouter(tags=["session"])
@@ -28,7 +30,7 @@ def session(request: Request) -> SessionPublic:
     policy = _policy(request)
     if policy.token is None:
         return SessionPublic(required=False, signed_in=True)
-    signed_in = policy.token_refusal("GET", "/api/runs", request.headers) is None
+    signed_in = policy.bearer_ok(request.headers) or policy.session_ok(request.headers)
     return SessionPublic(required=True, signed_in=signed_in)
 
 
@@ -45,15 +47,19 @@ def sign_in(body: SessionIn, request: Request) -> Response:
         )
     response = Response(status_code=204)
     response.set_cookie(
-        SESSION_COOKIE, policy.session_value(), httponly=True, samesite="strict", path="/",
-        secure=request.url.scheme == "https",
+        session_cookie_name(request.headers), policy.sessions.new(), httponly=True,
+        samesite="strict", path="/", secure=request.url.scheme == "https",
     )  # fmt: skip
     return response
 
 
 @router.delete(PATH, status_code=204)
-def sign_out() -> Response:
-    """Forget this browser's session."""
+def sign_out(request: Request) -> Response:
+    """End this browser's session: the server forgets it, the browser drops the cookie."""
+    name = session_cookie_name(request.headers)
+    sid = cookie_parser(request.headers.get("cookie", "")).get(name)
+    if sid:
+        _policy(request).sessions.end(sid)
     response = Response(status_code=204)
-    response.delete_cookie(SESSION_COOKIE, path="/", httponly=True, samesite="strict")
+    response.delete_cookie(name, path="/", httponly=True, samesite="strict")
     return response

@@ -11,7 +11,11 @@ import { h } from "../ui/dom";
 
 const ACTIVE = new Set(["queued", "running"]);
 
-export function curateControls(run: RunDetail, changed: (run: RunDetail) => void): HTMLElement {
+export function curateControls(
+  run: RunDetail,
+  changed: (run: RunDetail) => void,
+  draftNotes?: string,
+): HTMLElement {
   const message = h("p", { class: "error curate-error", role: "alert" });
   const save = async (body: { tags?: string[]; notes?: string }) => {
     message.textContent = "";
@@ -58,7 +62,8 @@ export function curateControls(run: RunDetail, changed: (run: RunDetail) => void
   );
 
   const notes = h("textarea", { name: "notes", rows: 2, placeholder: "notes…" });
-  notes.value = run.notes ?? "";
+  notes.value = draftNotes ?? run.notes ?? ""; // unsaved text survives a re-render
+  notes.dataset.saved = run.notes ?? "";
   const saveNotes = h(
     "button",
     {

@@ -141,6 +141,9 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
   const renderConfig = () => {
     if (!run) return;
     const flat = flattenConfig(run.config);
+    // notes being typed when a status event or a tag change re-renders the card stay as typed
+    const box = configCard.querySelector<HTMLTextAreaElement>("textarea[name=notes]");
+    const draft = box && box.dataset.saved !== box.value ? box.value : undefined;
     mount(
       configCard,
       h("h2", null, "Config"),
@@ -157,11 +160,15 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
             ),
         ),
       ),
-      curateControls(run, (saved) => {
-        run = saved;
-        renderHeader();
-        renderConfig();
-      }), // tags, notes, delete (views/run-curate.ts)
+      curateControls(
+        run,
+        (saved) => {
+          run = saved;
+          renderHeader();
+          renderConfig();
+        },
+        draft,
+      ), // tags, notes, delete (views/run-curate.ts)
       provenanceTable(run),
     );
   };

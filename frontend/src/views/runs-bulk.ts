@@ -21,12 +21,16 @@ export function bulkBar(
     const runs = selectedRuns();
     const tag = prompt(`Tag for the ${runs.length} selected runs`)?.trim();
     if (!tag) return;
-    await Promise.all(
-      runs
-        .filter((r) => !r.tags.includes(tag))
-        .map((r) => api.updateRun(r.id, { tags: [...r.tags, tag] })),
+    // each run's tags as the server has them now, not as the table last showed them
+    const results = await Promise.allSettled(
+      runs.map(async (r) => {
+        const now = await api.getRun(r.id);
+        if (!now.tags.includes(tag)) await api.updateRun(r.id, { tags: [...now.tags, tag] });
+      }),
     );
-    note.textContent = `tagged ${runs.length} runs "${tag}"`;
+    const failed = results.filter((x) => x.status === "rejected").length;
+    note.textContent =
+      `tagged ${runs.length - failed} runs "${tag}"` + (failed ? `; ${failed} failed` : "");
     done([]);
   };
 
@@ -43,10 +47,14 @@ export function bulkBar(
       `metrics, params, events and files? This cannot be undone.` +
       (kept ? ` ${kept} still queued or training stay.` : "");
     if (!confirm(what)) return;
-    await Promise.all(gone.map((r) => api.deleteRun(r.id)));
+    const results = await Promise.allSettled(gone.map((r) => api.deleteRun(r.id)));
+    const deleted = gone.filter((_, i) => results[i].status === "fulfilled").map((r) => r.id);
+    const failed = results.length - deleted.length; // e.g. 409: a job started meanwhile
     note.textContent =
-      `deleted ${gone.length} runs` + (kept ? `; ${kept} still training kept` : "");
-    done(gone.map((r) => r.id));
+      `deleted ${deleted.length} runs` +
+      (kept ? `; ${kept} still training kept` : "") +
+      (failed ? `; ${failed} refused by the server (still training?)` : "");
+    done(deleted);
   };
 
   const update = () => {

@@ -150,6 +150,8 @@ def test_no_token_configured_means_open_writes(client: TestClient) -> None:
 
 # ---- the dashboard's sign-in: POST /api/session sets a cookie every page request carries -------
 
+COOKIE = "anycost_session_default"  # TestClient's Host has no port
+
 
 def test_signing_in_gives_a_cookie_that_opens_the_api_and_signing_out_ends_it(guarded) -> None:
     c = guarded()
@@ -157,31 +159,50 @@ def test_signing_in_gives_a_cookie_that_opens_the_api_and_signing_out_ends_it(gu
     assert c.get("/api/runs").status_code == 401
     wrong = c.post("/api/session", json={"token": "guess"})
     assert wrong.status_code == 401 and wrong.json()["detail"][0]["loc"] == ["body", "token"]
-    assert "anycost_session" not in c.cookies
+    assert COOKIE not in c.cookies
     assert c.post("/api/session", json={}).status_code == 422  # the field is named
 
     right = c.post("/api/session", json={"token": TOKEN})
     assert right.status_code == 204
     cookie = right.headers["set-cookie"]
-    assert "HttpOnly" in cookie and "SameSite=strict" in cookie and "Max-Age" not in cookie
-    assert TOKEN not in cookie  # an HMAC of the token, not the token
+    assert cookie.startswith(f"{COOKIE}=") and "HttpOnly" in cookie
+    assert "SameSite=strict" in cookie and "Max-Age" not in cookie
+    assert TOKEN not in cookie  # a random session id, not the token
     assert c.get("/api/session").json() == {"required": True, "signed_in": True}
     assert c.get("/api/runs").status_code == 200  # reads and writes, by the cookie alone
     assert c.post("/api/runs", json={"name": "from the dashboard"}).status_code == 201
 
+    sid = c.cookies[COOKIE]
     assert c.delete("/api/session").status_code == 204
     assert c.get("/api/runs").status_code == 401
     assert c.get("/api/session").json()["signed_in"] is False
+    c.cookies.set(COOKIE, sid)  # a copy of the cookie kept from before signing out
+    assert c.get("/api/runs").status_code == 401  # the server forgot the session
+
+
+def test_another_apps_odd_cookie_does_not_sign_the_dashboard_out(guarded) -> None:
+    c = guarded()
+    c.post("/api/session", json={"token": TOKEN})
+    sid = c.cookies[COOKIE]
+    c.cookies.clear()
+    jar = f'g_state={{"i_l":0}}; other=a b; {COOKIE}={sid}'  # what localhost's jar can hold
+    assert c.get("/api/runs", headers={"Cookie": jar}).status_code == 200
 
 
 def test_another_sites_page_cannot_sign_in_and_a_forged_cookie_opens_nothing(guarded) -> None:
     c = guarded()
     r = c.post("/api/session", json={"token": TOKEN}, headers={"Origin": "https://evil.example"})
     assert r.status_code == 403 and "set-cookie" not in r.headers
-    c.cookies.set("anycost_session", TOKEN)  # the token itself is not the session value
+    c.cookies.set(COOKIE, TOKEN)  # the token itself is not a session
     assert c.get("/api/runs").status_code == 401
-    c.cookies.set("anycost_session", "x" * 64)
+    c.cookies.set(COOKIE, "x" * 43)
     assert c.get("/api/runs").status_code == 401
+
+
+def test_with_auth_writes_an_anonymous_reader_is_not_signed_in(guarded) -> None:
+    c = guarded("writes")
+    assert c.get("/api/runs").status_code == 200  # reads are open
+    assert c.get("/api/session").json() == {"required": True, "signed_in": False}
 
 
 def test_without_a_token_there_is_nothing_to_sign_in_to(client: TestClient) -> None:
