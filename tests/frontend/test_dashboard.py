@@ -226,6 +226,10 @@ def test_compare_seed_band_matches_store(page, dashboard: Dashboard) -> None:
     chart = page.locator('.chart-card[data-key="eval/reward"]')
     chart.locator("canvas").wait_for()
     assert int(chart.get_attribute("data-bands")) == 2  # one ± std band per method
+    page.select_option("select[name=band]", "ci95")  # the 95 % CI of the mean instead
+    page.wait_for_url("**band=ci95**")
+    chart.locator("canvas").wait_for()
+    assert int(page.locator('.chart-card[data-key="eval/reward"]').get_attribute("data-bands")) == 2
     assert "n=3" in chart.inner_text()
 
     # Without grouping every run is its own curve, no band.

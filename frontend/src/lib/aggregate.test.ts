@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { aggregateSeeds, commonX, interpolate, meanStd } from "./aggregate";
+import { aggregateSeeds, bandHalfWidth, commonX, interpolate, meanStd } from "./aggregate";
 
 describe("interpolate", () => {
   const c = { x: [0, 10, 20], y: [0, 10, null] as (number | null)[] };
@@ -46,5 +46,28 @@ describe("meanStd", () => {
   it("skips missing values", () => {
     expect(meanStd([1, undefined, 3])).toEqual({ mean: 2, std: 1, n: 2 });
     expect(meanStd([]).n).toBe(0);
+  });
+});
+
+describe("band half-widths", () => {
+  it("gives std, the standard error and the 95% CI from the same band", () => {
+    // three seeds at one x: 1, 2, 3 → mean 2, population std √(2/3), sample std 1
+    const band = aggregateSeeds([
+      { x: [0], y: [1] },
+      { x: [0], y: [2] },
+      { x: [0], y: [3] },
+    ]);
+    expect(bandHalfWidth(band, "std")[0]).toBeCloseTo(Math.sqrt(2 / 3), 12);
+    expect(bandHalfWidth(band, "sem")[0]).toBeCloseTo(1 / Math.sqrt(3), 12);
+    expect(bandHalfWidth(band, "ci95")[0]).toBeCloseTo((4.303 * 1) / Math.sqrt(3), 3);
+  });
+  it("has no error band where one curve is left", () => {
+    const band = aggregateSeeds([
+      { x: [0, 1], y: [1, 1] },
+      { x: [0], y: [3] },
+    ]);
+    expect(band.n).toEqual([2, 1]);
+    expect(bandHalfWidth(band, "sem")[1]).toBeNull();
+    expect(bandHalfWidth(band, "std")[1]).toBe(0);
   });
 });

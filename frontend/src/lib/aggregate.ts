@@ -94,3 +94,32 @@ export function meanStd(values: readonly (number | undefined)[]): {
   const variance = v.reduce((a, b) => a + (b - mean) * (b - mean), 0) / v.length;
   return { mean, std: Math.sqrt(variance), n: v.length };
 }
+
+/** What a seed band shows around the mean: ± the std across seeds, ± the standard error of
+ * the mean, or its 95 % confidence interval (Student's t, as RL papers report few seeds). */
+export type BandKind = "std" | "sem" | "ci95";
+export const BAND_KINDS: Record<BandKind, string> = {
+  std: "± std",
+  sem: "± standard error",
+  ci95: "95 % CI",
+};
+
+// t_{0.975, df} for df = 1 … 30; past 30, the normal's 1.96 is within 4 %.
+const T975 = [
+  12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.16, 2.145,
+  2.131, 2.12, 2.11, 2.101, 2.093, 2.086, 2.08, 2.074, 2.069, 2.064, 2.06, 2.056, 2.052, 2.048,
+  2.045, 2.042,
+];
+
+/** Half-width of the band at each x of `band` (null where fewer than two curves cover it,
+ * except for `std`, which is 0 for one curve as before). */
+export function bandHalfWidth(band: Band, kind: BandKind): (number | null)[] {
+  return band.std.map((sd, i) => {
+    const n = band.n[i];
+    if (sd === null) return null;
+    if (kind === "std") return sd;
+    if (n < 2) return null;
+    const sem = (sd * Math.sqrt(n / (n - 1))) / Math.sqrt(n); // sample std / √n
+    return kind === "sem" ? sem : sem * (T975[n - 2] ?? 1.96);
+  });
+}

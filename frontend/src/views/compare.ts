@@ -1,7 +1,8 @@
 /**
  * Compare view: the selected runs' curves overlaid, one chart per chosen metric; grouped by
- * any params (method, alpha, target …) each group is drawn as its mean with a ± std band across
- * its runs (seeds), and a table gives each group's latest values as mean ± std.
+ * any params (method, alpha, target …) each group is drawn as its mean with a band across its runs
+ * (seeds): ± std, ± standard error or the 95 % CI (`band=`), and a table gives each group's
+ * latest values as mean ± std.
  */
 
 import { api } from "../api/client";
@@ -10,7 +11,13 @@ import type { Run } from "../api/types";
 import { ChartGroup, forLog, type Columns, type LineSpec } from "../charts/timeseries";
 import { color } from "../charts/theme";
 import { paramsDiff } from "../lib/params-diff";
-import { aggregateSeeds, meanStd } from "../lib/aggregate";
+import {
+  BAND_KINDS,
+  aggregateSeeds,
+  bandHalfWidth,
+  meanStd,
+  type BandKind,
+} from "../lib/aggregate";
 import { CurveSet, chartColumns } from "../lib/curves";
 import { ema } from "../lib/ema";
 import { fmtNum } from "../lib/format";
@@ -58,6 +65,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     .filter((n) => Number.isInteger(n) && n > 0);
   const st = readChartState(query);
   let groupBy = (query.get("group") ?? "").split(",").filter(Boolean);
+  let bandKind: BandKind = (query.get("band") ?? "std") in BAND_KINDS ? (query.get("band") as BandKind) : "std"; // prettier-ignore
   let keys = (query.get("keys") ?? "").split(",").filter(Boolean);
   let runs: Run[] = [];
   const curves = new Map<number, CurveSet>();
@@ -68,6 +76,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     q.set("ids", ids.join(","));
     keys.length ? q.set("keys", keys.join(",")) : q.delete("keys");
     groupBy.length ? q.set("group", groupBy.join(",")) : q.delete("group");
+    bandKind !== "std" ? q.set("band", bandKind) : q.delete("band");
     setQuery(q);
   };
 
@@ -157,6 +166,25 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
                 "all but seed",
               )
             : null,
+        ),
+      ),
+      h(
+        "label",
+        { title: "what the band around each group's mean shows" },
+        "band ",
+        h(
+          "select",
+          {
+            name: "band",
+            onchange: (e: Event) => {
+              bandKind = (e.target as HTMLSelectElement).value as BandKind;
+              syncUrl();
+              renderCharts();
+            },
+          },
+          Object.entries(BAND_KINDS).map(([k, label]) =>
+            h("option", { value: k, selected: k === bandKind }, label),
+          ),
         ),
       ),
       h(
@@ -288,15 +316,15 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
         lines.push({ label: `${g.label} raw mean`, color: c, faint: true, legend: false });
       }
       const mean = ema(band.mean, st.smooth);
-      const sd = ema(band.std, st.smooth);
+      const sd = ema(bandHalfWidth(band, bandKind), st.smooth);
       const lo = mean.map((m, i) => (m === null || sd[i] === null ? null : m - (sd[i] as number)));
       const hi = mean.map((m, i) => (m === null || sd[i] === null ? null : m + (sd[i] as number)));
       const base = lines.length + 1;
       tables.push([band.x, mean, hi, lo]);
       lines.push(
         { label: `${g.label} (n=${cs.length})`, color: c },
-        { label: "+std", color: c, width: 0, legend: false },
-        { label: "−std", color: c, width: 0, legend: false },
+        { label: `+${bandKind}`, color: c, width: 0, legend: false },
+        { label: `−${bandKind}`, color: c, width: 0, legend: false },
       );
       bands.push({ upper: base + 1, lower: base + 2, color: c });
     });
