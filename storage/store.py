@@ -197,13 +197,20 @@ class Store:
         col = order_by.lstrip("-+")
         if col not in ORDERABLE:
             raise InvalidBatch(f"order_by must be one of {sorted(ORDERABLE)}", "order_by")
+        # Sorted and paged by the database: a page of 50 out of 10,000 runs reads 50 rows. Nulls
+        # last ascending and first descending, ties by id: the order is the same on SQLite and
+        # PostgreSQL (whose own NULLS default differs).
+        by, missing = getattr(R, col), getattr(R, col).is_(None)
+        order = (missing.desc(), by.desc()) if desc else (missing.asc(), by.asc())
+        q = q.order_by(*order, R.id.asc())
         with self._read() as s:
-            rows = list(s.scalars(q))
             if tag:  # JSON containment differs per database; tags lists are short, filter here
-                rows = [r for r in rows if tag in (r.tags or [])]
-            total = len(rows)
-            rows.sort(key=lambda r: (getattr(r, col) is None, getattr(r, col) or 0), reverse=desc)
-            return [entities.Run.of(r) for r in rows[offset : offset + limit]], total
+                rows = [r for r in s.scalars(q) if tag in (r.tags or [])]
+                total, page = len(rows), rows[offset : offset + limit]
+            else:
+                total = s.scalar(select(func.count()).select_from(q.order_by(None).subquery()))
+                page = list(s.scalars(q.offset(offset).limit(limit)))
+            return [entities.Run.of(r) for r in page], int(total or 0)
 
     def update_run(
         self,
