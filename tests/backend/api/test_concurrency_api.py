@@ -24,12 +24,12 @@ POINTS = 1000
 # into its run and into one run shared by all, with no retries: any failure is reported.
 WORKER = """
 import json, os, sys, time, httpx
-url, shared, index, go, batches, points = sys.argv[1:7]
+url, shared, index, go, batches, points, timeout = sys.argv[1:8]
 shared, index, batches, points = int(shared), int(index), int(batches), int(points)
 while not os.path.exists(go):
     time.sleep(0.005)
 failures = []
-with httpx.Client(base_url=url, timeout=patient(120)) as c:
+with httpx.Client(base_url=url, timeout=float(timeout)) as c:
     r = c.post("/api/runs", json={"experiment": "concurrency", "name": f"worker-{index}"})
     if r.status_code != 201:
         failures.append([r.status_code, r.text])
@@ -64,6 +64,7 @@ def test_eight_writers_lose_nothing(live_server: Any, tmp_path: Path) -> None:
                 str(go),
                 str(BATCHES),
                 str(POINTS),
+                str(patient(120)),  # the worker's request timeout, as patient as ours
             ],
             stdout=subprocess.PIPE,
             text=True,

@@ -123,7 +123,10 @@ def test_cancel_checkpoints_within_the_grace_period_and_retry_resumes(
     resumed = wait_step(client, job["id"], stopped_at + 100, timeout=120)
     assert resumed["attempts"] == 2 and resumed["run_id"] == job["run_id"]
     log = client.get(f"/api/jobs/{job['id']}/logs", params={"tail": 1000}).json()["lines"]
-    assert f"resumed from checkpoints/step_{stopped_at}.pt at step {stopped_at}" in log
+    resumed_line = f"resumed from checkpoints/step_{stopped_at}.pt at step {stopped_at}"
+    assert any(line.startswith(resumed_line) for line in log), log
+    # the checkpoint of a cancel carries the replay: attempt 2 learns on without refilling it
+    assert any(line.endswith(f"replay of {stopped_at} transitions restored") for line in log), log
     steps = _series(client, job["run_id"], "env/steps_per_s")["step"]
     assert min(steps) == 50 and max(steps) > stopped_at  # first attempt's points kept
     assert steps.count(100) == 1  # the second attempt continued, it did not start over
