@@ -138,3 +138,8 @@ export function compareValues(a: unknown, b: unknown): number {
   if (Number.isFinite(na) && Number.isFinite(nb)) return na - nb;
   return String(a).localeCompare(String(b));
 }
+
+/** A run still queued or training: its trainer may write to it yet (not to delete). */
+export function isTraining(run: Pick<Run, "status">): boolean {
+  return run.status === "queued" || run.status === "running";
+}

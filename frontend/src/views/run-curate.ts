@@ -7,9 +7,8 @@
 import { ApiError, api } from "../api/client";
 import type { RunDetail } from "../api/types";
 import { navigate } from "../router";
+import { isTraining } from "../lib/runs";
 import { h } from "../ui/dom";
-
-const ACTIVE = new Set(["queued", "running"]);
 
 export function curateControls(
   run: RunDetail,
@@ -75,7 +74,7 @@ export function curateControls(
     "Save notes",
   );
 
-  const active = ACTIVE.has(run.status);
+  const active = isTraining(run);
   const del = h(
     "button",
     {

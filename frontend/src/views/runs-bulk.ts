@@ -6,9 +6,8 @@
 
 import { api } from "../api/client";
 import type { Run } from "../api/types";
+import { isTraining } from "../lib/runs";
 import { h, mount } from "../ui/dom";
-
-const ACTIVE = new Set(["queued", "running"]);
 
 export function bulkBar(
   selectedRuns: () => Run[],
@@ -36,7 +35,7 @@ export function bulkBar(
 
   const remove = async () => {
     const runs = selectedRuns();
-    const gone = runs.filter((r) => !ACTIVE.has(r.status));
+    const gone = runs.filter((r) => !isTraining(r));
     const kept = runs.length - gone.length;
     if (!gone.length) {
       note.textContent = "the selected runs are still queued or training: cancel their jobs first";
