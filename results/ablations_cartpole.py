@@ -76,6 +76,13 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                                   ["--epsilon-cov", "0.00001",
                                                    "--epsilon-cov-final", "0.001",
                                                    "--epsilon-cov-after", "25000"]),
+    # On the scheduled preset (critic_lr 1e-3, ε_Σ 1e-5 then 1e-3 at 25k): Table I's constrained
+    # seed 0 balanced at 60k and lost it by 100k with the M-step's mean KL above ε_μ = 5e-2.
+    "scheduled+eps_mean_1e-2": ("the scheduled preset with ε_μ back at Table IV's 1e-2",
+                                ["--epsilon-mean", "0.01"]),
+    "scheduled+replay50k": ("the scheduled preset with a replay of 50k transitions (the "
+                            "swing-up era's data evicted once it balances)",
+                            ["--replay-size", "50000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 

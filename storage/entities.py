@@ -86,6 +86,7 @@ class Run(Entity):
     started_at: datetime | None
     ended_at: datetime | None
     updated_at: datetime
+    archived_at: datetime | None
 
 
 @dataclass(frozen=True)

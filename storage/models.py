@@ -85,6 +85,7 @@ class Run(Base):
     started_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
     ended_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)
     updated_at: Mapped[datetime] = mapped_column(TIMESTAMP, default=utcnow, onupdate=utcnow)
+    archived_at: Mapped[datetime | None] = mapped_column(TIMESTAMP)  # hidden from lists when set
 
     experiment: Mapped[Experiment] = relationship()
 
@@ -96,7 +97,11 @@ class Param(Base):
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
     key: Mapped[str] = mapped_column(String(250), primary_key=True)
     value: Mapped[str | None] = mapped_column(Text)
-    __table_args__ = (Index("ix_params_key_value", "key", "value"),)
+    num: Mapped[float | None] = mapped_column(Float)  # the value as a number, when it is one
+    __table_args__ = (
+        Index("ix_params_key_value", "key", "value"),
+        Index("ix_params_key_num", "key", "num"),  # `params.alpha < 0.01` (storage/run_filter.py)
+    )
 
 
 class MetricChunk(Base):

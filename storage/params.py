@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -29,3 +31,15 @@ def param_text(v: Any) -> str:
     if isinstance(v, (int, float)):
         return repr(v)
     return json.dumps(v, sort_keys=True, default=str)
+
+
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def param_number(text: str | None) -> float | None:
+    """The number a param's text spells (`0.001`, `1e-3`, `32`), else None: what `params.lr < 0.01`
+    compares. Booleans, `nan`, `inf` and text are not numbers here."""
+    if text is None or not _NUMBER.fullmatch(text.strip()):
+        return None
+    v = float(text)
+    return v if math.isfinite(v) else None

@@ -18,13 +18,16 @@ from storage.artifacts import ArtifactFiles
 from storage.db import make_engine, make_sessionmaker, normalize_url
 from storage.errors import Conflict, InvalidBatch, NotFound
 from storage.models import utcnow
-from storage.params import flatten, param_text
+from storage.params import flatten, param_number, param_text
+from storage.run_filter import has_tag
+from storage.run_filter import where as filter_where
 from storage.series import MAX_STEP, parse_points
 from storage.series_cache import SeriesCache
 
 # killed: a script's run stopped by SIGTERM or Ctrl-C (storage/client.py); a trainer's is cancelled
 RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled", "killed")
 ENDED = ("succeeded", "failed", "cancelled", "killed")
+ARCHIVED_CHOICES = ("exclude", "include", "only")
 ORDERABLE = {
     "created_at",
     "started_at",
@@ -139,9 +142,7 @@ class Store:
             s.flush()
             if not name:
                 row.name = f"run-{row.id}"
-            s.add_all(
-                models.Param(run_id=row.id, key=k, value=v) for k, v in flatten(config).items()
-            )
+            s.add_all(_param_row(row.id, k, v) for k, v in flatten(config).items())
             s.flush()
             return entities.Run.of(row)
 
@@ -162,9 +163,24 @@ class Store:
         limit: int = 1000,
         offset: int = 0,
         order_by: str = "-created_at",
+        filter: str | None = None,
+        archived: str = "exclude",
     ) -> tuple[list[entities.Run], int]:
+        """A page of runs and how many match. `filter` is the filter language
+        (storage/run_filter.py; InvalidFilter names its error); `archived`: exclude (the
+        default), include or only — asking for `run_ids` shows them archived or not."""
         R = models.Run
         q = select(R)
+        if archived not in ARCHIVED_CHOICES:
+            raise InvalidBatch(f"archived must be one of {', '.join(ARCHIVED_CHOICES)}", "archived")
+        if archived == "only":
+            q = q.where(R.archived_at.is_not(None))
+        elif archived == "exclude" and run_ids is None:
+            q = q.where(R.archived_at.is_(None))
+        if filter:
+            q = q.where(filter_where(filter, self.dialect))
+        if tag:
+            q = q.where(has_tag(tag, self.dialect))
         if status:
             q = q.where(R.status.in_([status] if isinstance(status, str) else list(status)))
         if task:
@@ -204,12 +220,8 @@ class Store:
         order = (missing.desc(), by.desc()) if desc else (missing.asc(), by.asc())
         q = q.order_by(*order, R.id.asc())
         with self._read() as s:
-            if tag:  # JSON containment differs per database; tags lists are short, filter here
-                rows = [r for r in s.scalars(q) if tag in (r.tags or [])]
-                total, page = len(rows), rows[offset : offset + limit]
-            else:
-                total = s.scalar(select(func.count()).select_from(q.order_by(None).subquery()))
-                page = list(s.scalars(q.offset(offset).limit(limit)))
+            total = s.scalar(select(func.count()).select_from(q.order_by(None).subquery()))
+            page = list(s.scalars(q.offset(offset).limit(limit)))
             return [entities.Run.of(r) for r in page], int(total or 0)
 
     def update_run(
@@ -233,6 +245,19 @@ class Store:
                 row.config = dict(config)
             s.flush()
             return entities.Run.of(row)
+
+    def set_archived(self, run_ids: Sequence[int], archived: bool) -> list[entities.Run]:
+        """Archive (hide from lists) or restore runs, all or none (NotFound names a missing id)."""
+        with self._write.begin() as s:
+            rows = [_run_row(s, i) for i in run_ids]
+            now = utcnow()
+            for row in rows:
+                if archived:
+                    row.archived_at = row.archived_at or now
+                else:
+                    row.archived_at = None
+            s.flush()
+            return [entities.Run.of(r) for r in rows]
 
     def set_status(self, run_id: int, status: str) -> entities.Run:
         _check_status(status)
@@ -293,7 +318,7 @@ class Store:
         with self._write.begin() as s:
             _run_row(s, run_id)
             for k, v in flat.items():
-                s.merge(models.Param(run_id=run_id, key=k, value=v))
+                s.merge(_param_row(run_id, k, v))
 
     def get_params(self, run_id: int | Sequence[int]) -> dict:
         ids = [run_id] if isinstance(run_id, int) else list(run_id)
@@ -463,6 +488,10 @@ def _run_row(s, run_id: int) -> models.Run:
 def _check_status(status: str) -> None:
     if status not in RUN_STATUSES:
         raise InvalidBatch(f"status must be one of {', '.join(RUN_STATUSES)}", "status")
+
+
+def _param_row(run_id: int, key: str, text: str) -> models.Param:
+    return models.Param(run_id=run_id, key=key, value=text, num=param_number(text))
 
 
 def _num_or_text(v: Any) -> Any:

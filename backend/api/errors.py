@@ -32,6 +32,7 @@ from storage.errors import (
     storage_full_reason,
 )
 from storage.limits import unstorable
+from storage.run_filter import InvalidFilter
 
 log = logging.getLogger("anycost.api")
 
@@ -63,6 +64,12 @@ async def _invalid_batch(_: Request, exc: Exception) -> JSONResponse:
     if exc.field:
         loc.append(exc.field)
     return _detail(status.HTTP_422_UNPROCESSABLE_CONTENT, field_error(loc, str(exc)))
+
+
+async def _invalid_filter(_: Request, exc: Exception) -> JSONResponse:
+    return _detail(
+        status.HTTP_422_UNPROCESSABLE_CONTENT, field_error(["query", "filter"], str(exc))
+    )
 
 
 async def _too_large(_: Request, exc: Exception) -> JSONResponse:
@@ -189,6 +196,7 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(BatchTooLarge, _too_large)
     app.add_exception_handler(BodyTooLarge, _too_large)
     app.add_exception_handler(InvalidBatch, _invalid_batch)
+    app.add_exception_handler(InvalidFilter, _invalid_filter)
     app.add_exception_handler(UnsafePath, _unsafe_path)
     app.add_exception_handler(Conflict, _conflict)
     app.add_exception_handler(StorageFull, _storage_full)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import Depends, Query, Request
 from fastapi.exceptions import RequestValidationError
@@ -11,6 +11,8 @@ from fastapi.exceptions import RequestValidationError
 from backend.api.bounds import IdQuery, Offset, parse_ids
 from backend.api.errors import field_error
 from storage import RUN_STATUSES
+from storage.run_filter import MAX_FILTER_CHARS, InvalidFilter
+from storage.run_filter import check as check_filter
 from storage.store import ORDERABLE
 
 PARAM_PREFIX = "param."
@@ -29,6 +31,8 @@ class RunFilters:
     limit: int
     offset: int
     order_by: str
+    filter: str | None
+    archived: str
 
     def store_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for Store.list_runs."""
@@ -44,6 +48,8 @@ class RunFilters:
             "limit": self.limit,
             "offset": self.offset,
             "order_by": self.order_by,
+            "filter": self.filter,
+            "archived": self.archived,
         }
 
 
@@ -72,6 +78,18 @@ def run_filters(
         str,
         Query(description="column, '-' in front for descending: " + ", ".join(sorted(ORDERABLE))),
     ] = "-created_at",
+    filter: Annotated[
+        str | None,
+        Query(
+            max_length=MAX_FILTER_CHARS,
+            description="the filter language, e.g. `method = constrained and params.alpha < 0.01 "
+            "and metrics.eval/reward > 0.9 and tags.paper` (storage/run_filter.py)",
+        ),
+    ] = None,
+    archived: Annotated[
+        Literal["exclude", "include", "only"],
+        Query(description="archived runs: left out (the default), shown too, or only them"),
+    ] = "exclude",
 ) -> RunFilters:
     """Query filters; any `param.<name>=<value>` narrows to runs whose param has that value."""
     statuses = [s.strip() for s in status.split(",") if s.strip()] if status else None
@@ -88,9 +106,15 @@ def run_filters(
         for k, v in request.query_params.items()
         if k.startswith(PARAM_PREFIX) and len(k) > len(PARAM_PREFIX)
     }
+    if filter is not None and filter.strip():
+        try:
+            check_filter(filter)  # refused here, with the token's column, before any query
+        except InvalidFilter as e:
+            raise _invalid("filter", str(e)) from None
     return RunFilters(
-        statuses, tag, task, method, experiment_id, params, q or None, ids, limit, offset, order_by
-    )
+        statuses, tag, task, method, experiment_id, params, q or None, ids, limit, offset,
+        order_by, filter if filter and filter.strip() else None, archived,
+    )  # fmt: skip
 
 
 RunFiltersDep = Annotated[RunFilters, Depends(run_filters)]

@@ -526,3 +526,55 @@ def test_filter_by_tag_then_tag_and_delete_the_selection(page, dashboard: Dashbo
         "document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === 1"
     )
     api.delete(f"/api/runs/{training['id']}")  # the other tests' data set as it was
+
+
+@pytest.mark.allow_console("status of 422 (Unprocessable Entity)")  # the refused filter's request
+def test_filter_language_and_archive_from_the_runs_page(page, dashboard: Dashboard) -> None:
+    api = dashboard.api
+    made = [
+        api.post("/api/runs", json={"name": f"grid-{a}", "experiment": "filter-lang",
+                                    "config": {"alpha": a}}).json()
+        for a in (1e-4, 1e-3, 0.1)
+    ]  # fmt: skip
+    small = [r["id"] for r in made[:2]]
+    shown = lambda: sorted(  # noqa: E731
+        int(i)
+        for i in page.locator(".runs-table tbody tr[data-run-id]").evaluate_all(
+            "els => els.map(e => e.dataset.runId)"
+        )
+    )
+    page.goto(f"{dashboard.url}/runs")
+    page.fill("input[name=filter]", "experiment = filter-lang and params.alpha < 0.01")
+    page.press("input[name=filter]", "Enter")
+    wait_for(lambda: shown() == small, 10, "the filtered rows")
+    assert "filter=experiment" in page.url  # the filter is in the link a user shares
+
+    page.fill("input[name=filter]", "experiment = filter-lang and params.alpha < small")
+    page.press("input[name=filter]", "Enter")
+    error = page.locator(".filter-error")
+    error.wait_for()
+    assert error.inner_text() == (
+        "Filter: params.alpha < needs a number, not 'small' at column 45"
+    )
+
+    page.fill("input[name=filter]", "experiment = filter-lang")
+    page.press("input[name=filter]", "Enter")
+    wait_for(lambda: len(shown()) == 3, 10, "all three runs")
+    assert error.is_hidden()
+    page.check(f'.runs-table tr[data-run-id="{made[0]["id"]}"] input[type=checkbox]')
+    page.click("button[name=bulk-archive]")
+    page.locator(".bulk-note", has_text="archived 1 runs").wait_for()
+    wait_for(lambda: shown() == sorted(r["id"] for r in made[1:]), 10, "the archived run to go")
+    assert api.get(f"/api/runs/{made[0]['id']}").json()["archived_at"]
+
+    page.select_option("select[name=archived]", "include")
+    wait_for(lambda: len(shown()) == 3, 10, "the archived run shown again")
+    row = page.locator(f'.runs-table tr[data-run-id="{made[0]["id"]}"]')
+    assert row.locator(".badge.archived").inner_text() == "archived"
+
+    page.goto(f"{dashboard.url}/runs/{made[0]['id']}")  # restored from its own page
+    page.click("button[name=restore-run]")
+    page.locator("button[name=archive-run]").wait_for()
+    assert api.get(f"/api/runs/{made[0]['id']}").json()["archived_at"] is None
+    for r in made:  # the other tests' data set as it was
+        api.delete(f"/api/runs/{r['id']}")

@@ -6,17 +6,18 @@ param, artifact and event of every run (storage.migrate turns them off for the m
 
 from __future__ import annotations
 
+import sqlite3
 from pathlib import Path
 
 from sqlalchemy import func, insert, select
 
 from storage import Store, models
-from storage.migrate import upgrade
+from storage.migrate import downgrade, upgrade
 
 
 def test_upgrade_from_0003_keeps_every_row_and_ids_are_never_reused(tmp_path: Path) -> None:
     url = f"sqlite:///{tmp_path / 'old.db'}"
-    upgrade(url, "0003")
+    upgrade(url)  # rows written by today's store, then the schema taken back to before 0004
     store = Store(url, tmp_path / "data")
     try:
         runs = [store.create_run(name=f"r{i}", config={"alpha": i}).id for i in range(3)]
@@ -27,6 +28,12 @@ def test_upgrade_from_0003_keeps_every_row_and_ids_are_never_reused(tmp_path: Pa
             conn.execute(insert(models.Job).values(run_id=runs[2], config={}, state="succeeded"))
     finally:
         store.close()
+    downgrade(url, "0003")
+    with sqlite3.connect(tmp_path / "old.db") as db:  # 0003's tables: no AUTOINCREMENT
+        assert (
+            "AUTOINCREMENT"
+            not in db.execute("SELECT sql FROM sqlite_master WHERE name = 'runs'").fetchone()[0]
+        )
 
     upgrade(url)
     store = Store(url, tmp_path / "data")

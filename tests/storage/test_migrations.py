@@ -103,3 +103,34 @@ def test_sqlite_foreign_keys_are_enforced(tmp_path: Path) -> None:
             conn.exec_driver_sql("INSERT INTO params (run_id, key, value) VALUES (12345, 'a', '1')")
     finally:
         store.close()
+
+
+def test_upgrade_to_0005_gives_existing_params_their_numbers(
+    empty_db_url: str, tmp_path: Path
+) -> None:
+    """A store from before the filter language: its runs filter by number once upgraded."""
+    upgrade(empty_db_url, "0004")
+    engine = create_engine(normalize_url(empty_db_url))
+    try:
+        with engine.begin() as conn:
+            conn.execute(text("INSERT INTO experiments (id, name, created_at) VALUES (1, 'old', "
+                              "CURRENT_TIMESTAMP)"))  # fmt: skip
+            for run_id in (1, 2):
+                conn.execute(
+                    text("INSERT INTO runs (id, experiment_id, status, config, tags, created_at, "
+                         "updated_at) VALUES (:id, 1, 'succeeded', '{}', '[]', CURRENT_TIMESTAMP, "
+                         "CURRENT_TIMESTAMP)"), {"id": run_id})  # fmt: skip
+            conn.execute(text("INSERT INTO params (run_id, key, value) VALUES (1, 'alpha', "
+                              "'1e-05'), (2, 'alpha', '0.1'), (2, 'method', 'penalty')"))  # fmt: skip
+    finally:
+        engine.dispose()
+    upgrade(empty_db_url)
+    store = Store(empty_db_url, tmp_path / "data")
+    try:
+        assert [r.id for r in store.list_runs(filter="params.alpha < 0.01")[0]] == [1]
+        assert [r.id for r in store.list_runs(filter="params.method = penalty")[0]] == [2]
+        assert store.get_run(1).archived_at is None
+    finally:
+        store.close()
+    downgrade(empty_db_url, "0004")  # and back: the columns go, the rows stay
+    assert _state(empty_db_url)[1] == "0004"

@@ -53,10 +53,12 @@ def get_run(run_id: IdPath, store: StoreDep) -> RunDetail:
 
 @router.patch(RUN)
 def update_run(run_id: IdPath, body: RunUpdate, store: StoreDep) -> RunDetail:
-    """Change a run's name, tags, notes or status."""
+    """Change a run's name, tags, notes or status, or archive / restore it."""
     store.update_run(run_id, tags=body.tags, notes=body.notes, name=body.name)
     if body.status is not None:
         store.set_status(run_id, body.status)
+    if body.archived is not None:
+        store.set_archived([run_id], body.archived)
     return run_detail(store, run_id)
 
 

@@ -34,6 +34,8 @@ class RunUpdate(BaseModel):
     tags: Tags | None = None
     notes: Annotated[str, text_bounds()] | None = None
     status: RunStatus | None = None
+    archived: bool | None = None
+    """true hides the run from lists (GET /api/runs?archived=include shows it); false restores"""
 
 
 class RunPublic(BaseModel):
@@ -51,6 +53,8 @@ class RunPublic(BaseModel):
     started_at: str | None
     ended_at: str | None
     updated_at: str
+    archived_at: str | None = None
+    """when the run was archived (hidden from lists by default), else null"""
     summary: dict[str, MetricSummary] = Field(default_factory=dict)
     """latest / min / max of every metric key"""
 

@@ -94,6 +94,22 @@ export interface RunFilters {
   params?: Record<string, string>;
   /** runs carrying this tag */
   tag?: string;
+  /** the filter language: `method = constrained and params.alpha < 0.01 and tags.paper` */
+  filter?: string;
+  /** archived runs: left out (the default), shown too, or only them */
+  archived?: Archived;
+}
+
+export const ARCHIVED_CHOICES = ["exclude", "include", "only"] as const;
+export type Archived = (typeof ARCHIVED_CHOICES)[number];
+
+/** The message of a 422 that names `field` of the query (e.g. the filter's token and column). */
+export function queryFieldError(e: unknown, field: string): string | undefined {
+  if (!(e instanceof ApiError) || e.status !== 422 || !Array.isArray(e.detail)) return undefined;
+  const hit = (e.detail as { loc?: unknown[]; msg?: string }[]).find(
+    (d) => Array.isArray(d.loc) && d.loc[0] === "query" && d.loc[1] === field,
+  );
+  return hit?.msg;
 }
 
 export function runFilterQuery(f: RunFilters): Query {
@@ -104,6 +120,8 @@ export function runFilterQuery(f: RunFilters): Query {
     method: f.method,
     run_ids: f.run_ids,
     tag: f.tag,
+    filter: f.filter?.trim(),
+    archived: f.archived === "exclude" ? undefined : f.archived,
   };
   for (const [k, v] of Object.entries(f.params ?? {})) q[`param.${k}`] = v;
   return q;
@@ -127,7 +145,10 @@ export const api = {
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),
   getRun: (id: number, signal?: AbortSignal) =>
     get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),
-  updateRun: (id: number, body: { tags?: string[]; notes?: string; name?: string }) =>
+  updateRun: (
+    id: number,
+    body: { tags?: string[]; notes?: string; name?: string; archived?: boolean },
+  ) =>
     request<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, {
       method: "PATCH",
       body: JSON.stringify(body),

@@ -400,7 +400,7 @@ export interface paths {
         head?: never;
         /**
          * Update Run
-         * @description Change a run's name, tags, notes or status.
+         * @description Change a run's name, tags, notes or status, or archive / restore it.
          */
         patch: operations["update_run_api_runs__run_id__patch"];
         trace?: never;
@@ -662,7 +662,7 @@ export interface paths {
         post: operations["sign_in_api_session_post"];
         /**
          * Sign Out
-         * @description Forget this browser's session.
+         * @description End this browser's session: the server forgets it, the browser drops the cookie.
          */
         delete: operations["sign_out_api_session_delete"];
         options?: never;
@@ -1216,6 +1216,8 @@ export interface components {
         };
         /** RunDetail */
         RunDetail: {
+            /** Archived At */
+            archived_at?: string | null;
             /** Config */
             config: {
                 [key: string]: unknown;
@@ -1257,6 +1259,8 @@ export interface components {
         };
         /** RunPublic */
         RunPublic: {
+            /** Archived At */
+            archived_at?: string | null;
             /** Config */
             config: {
                 [key: string]: unknown;
@@ -1320,6 +1324,8 @@ export interface components {
         };
         /** RunUpdate */
         RunUpdate: {
+            /** Archived */
+            archived?: boolean | null;
             /** Name */
             name?: string | null;
             /** Notes */
@@ -2225,6 +2231,10 @@ export interface operations {
                 offset?: number;
                 /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
                 order_by?: string;
+                /** @description the filter language, e.g. `method = constrained and params.alpha < 0.01 and metrics.eval/reward > 0.9 and tags.paper` (storage/run_filter.py) */
+                filter?: string | null;
+                /** @description archived runs: left out (the default), shown too, or only them */
+                archived?: "exclude" | "include" | "only";
             };
             header?: never;
             path?: never;
@@ -2325,6 +2335,10 @@ export interface operations {
                 offset?: number;
                 /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
                 order_by?: string;
+                /** @description the filter language, e.g. `method = constrained and params.alpha < 0.01 and metrics.eval/reward > 0.9 and tags.paper` (storage/run_filter.py) */
+                filter?: string | null;
+                /** @description archived runs: left out (the default), shown too, or only them */
+                archived?: "exclude" | "include" | "only";
             };
             header?: never;
             path?: never;

@@ -1,5 +1,6 @@
 /**
- * Curating a run from its page: add and remove tags, write notes, delete the run (after a
+ * Curating a run from its page: add and remove tags, write notes, archive or restore it (an
+ * archived run leaves the lists but keeps everything), delete the run (after a
  * confirmation naming what goes with it). Each change is a PATCH or DELETE of /api/runs/{id};
  * `changed` receives the run as the server stored it, so the page shows what is saved.
  */
@@ -16,7 +17,7 @@ export function curateControls(
   draftNotes?: string,
 ): HTMLElement {
   const message = h("p", { class: "error curate-error", role: "alert" });
-  const save = async (body: { tags?: string[]; notes?: string }) => {
+  const save = async (body: { tags?: string[]; notes?: string; archived?: boolean }) => {
     message.textContent = "";
     try {
       changed(await api.updateRun(run.id, body));
@@ -97,12 +98,33 @@ export function curateControls(
     "Delete run",
   );
 
+  const archived = Boolean(run.archived_at);
+  const archive = h(
+    "button",
+    {
+      type: "button",
+      name: archived ? "restore-run" : "archive-run",
+      class: "button",
+      title: archived
+        ? `archived ${run.archived_at}: bring it back into the lists`
+        : "hide it from the Runs table, Compare and Tables; nothing is deleted",
+      onclick: () => void save({ archived: !archived }),
+    },
+    archived ? "Restore" : "Archive",
+  );
+
   return h(
     "div",
     { class: "curate" },
     tags,
     h("div", { class: "curate-notes" }, notes, saveNotes),
-    h("div", { class: "curate-actions" }, del),
+    h(
+      "div",
+      { class: "curate-actions" },
+      archived ? h("span", { class: "badge archived" }, "archived") : null,
+      archive,
+      del,
+    ),
     message,
   );
 }

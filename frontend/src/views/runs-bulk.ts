@@ -1,6 +1,7 @@
 /**
- * Actions on the runs selected in the Runs table: add a tag to all of them, or delete them
- * (after one confirmation; runs still queued or training are left alone and said so). Each is
+ * Actions on the runs selected in the Runs table: add a tag to all of them, archive or restore
+ * them (archived runs leave the table unless it shows archived ones), or delete them (after one
+ * confirmation; runs still queued or training are left alone and said so). Each is
  * one PATCH or DELETE of /api/runs/{id} per run; the table reloads afterwards.
  */
 
@@ -30,6 +31,16 @@ export function bulkBar(
     const failed = results.filter((x) => x.status === "rejected").length;
     note.textContent =
       `tagged ${runs.length - failed} runs "${tag}"` + (failed ? `; ${failed} failed` : "");
+    done([]);
+  };
+
+  const archive = async (archived: boolean) => {
+    const runs = selectedRuns();
+    const results = await Promise.allSettled(runs.map((r) => api.updateRun(r.id, { archived })));
+    const failed = results.filter((x) => x.status === "rejected").length;
+    note.textContent =
+      `${archived ? "archived" : "restored"} ${runs.length - failed} runs` +
+      (failed ? `; ${failed} failed` : "");
     done([]);
   };
 
@@ -67,6 +78,29 @@ export function bulkBar(
         { type: "button", name: "bulk-tag", class: "button", onclick: () => void addTag() },
         "Add tag…",
       ),
+      h(
+        "button",
+        {
+          type: "button",
+          name: "bulk-archive",
+          class: "button",
+          title: "hide from the Runs table, Compare and Tables (restore any time)",
+          onclick: () => void archive(true),
+        },
+        "Archive",
+      ),
+      selectedRuns().some((r) => r.archived_at)
+        ? h(
+            "button",
+            {
+              type: "button",
+              name: "bulk-restore",
+              class: "button",
+              onclick: () => void archive(false),
+            },
+            "Restore",
+          )
+        : null,
       h(
         "button",
         {

@@ -1,11 +1,17 @@
 /**
- * Runs view: the table of runs with filters (text, status, task, method, param=value) sent to
- * the API, client-side sorting, configurable metric columns, selection → Compare, CSV export of
+ * Runs view: the table of runs with filters (text, status, task, method, param=value, tag, the
+ * filter language, archived) sent to the API, client-side sorting, configurable metric columns, selection → Compare, CSV export of
  * the same filters, and live refresh from the all-runs stream. Runs launched as jobs show the
  * job's progress and ETA (GET /api/jobs, matched by run_id) and cancel / retry buttons.
  */
 
-import { api, type RunFilters } from "../api/client";
+import {
+  ARCHIVED_CHOICES,
+  api,
+  queryFieldError,
+  type Archived,
+  type RunFilters,
+} from "../api/client";
 import { subscribe } from "../api/stream";
 import { RUN_STATUSES, type Job, type Run, type RunStatus } from "../api/types";
 import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
@@ -49,6 +55,16 @@ export function parseParamFilter(text: string): Record<string, string> {
   return out;
 }
 
+const ARCHIVED_LABELS: Record<Archived, string> = {
+  exclude: "active runs",
+  include: "with archived",
+  only: "archived only",
+};
+
+function archivedOf(v: string | null): Archived {
+  return (ARCHIVED_CHOICES as readonly string[]).includes(v ?? "") ? (v as Archived) : "exclude";
+}
+
 function metricCol(id: string): Col {
   if (id.startsWith("h:")) {
     const name = id.slice(2);
@@ -84,7 +100,15 @@ function baseCols(): Col[] {
       id: "name",
       label: "name",
       value: (r) => r.name ?? "",
-      cell: (r) => h("a", { href: `/runs/${r.id}`, title: r.name ?? "" }, r.name ?? `run ${r.id}`),
+      cell: (r) =>
+        h(
+          "span",
+          null,
+          h("a", { href: `/runs/${r.id}`, title: r.name ?? "" }, r.name ?? `run ${r.id}`),
+          r.archived_at
+            ? h("span", { class: "badge archived", title: `archived ${r.archived_at}` }, "archived")
+            : null,
+        ),
     },
     { id: "status", label: "status", value: (r) => r.status, cell: (r) => statusBadge(r.status) },
     param("task", "task"),
@@ -203,6 +227,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     method: query.get("method") ?? "",
     params: parseParamFilter(query.get("param") ?? ""),
     tag: query.get("tag") ?? "",
+    filter: query.get("filter") ?? "",
+    archived: archivedOf(query.get("archived")),
   };
   let sort = query.get("sort") ?? "-id";
   let metricCols: string[] = (
@@ -231,6 +257,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       .join(",");
     if (p) q.set("param", p);
     if (filters.tag) q.set("tag", filters.tag);
+    if (filters.filter) q.set("filter", filters.filter);
+    if (filters.archived !== "exclude") q.set("archived", filters.archived ?? "");
     if (sort !== "-id") q.set("sort", sort);
     setQuery(q);
   };
@@ -289,6 +317,39 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       reload();
     },
   });
+  // The filter language (storage/run_filter.py): applied on Enter; a 422 shows the server's
+  // message, which names the offending token and its column.
+  const filterError = h("div", { class: "error filter-error", role: "alert", hidden: true });
+  const filterIn = h("input", {
+    type: "search",
+    name: "filter",
+    class: "grow mono",
+    placeholder:
+      "method = constrained and params.alpha < 0.01 and metrics.eval/reward > 0.9 and tags.paper",
+    title:
+      "fields: id name status task method seed notes experiment created_at, params.KEY, " +
+      "metrics.KEY (latest value), tags.NAME; operators = != < <= > >= ~ (contains) !~; " +
+      "and, or, not, ( )",
+    value: filters.filter,
+    onchange: (e: Event) => {
+      filters.filter = (e.target as HTMLInputElement).value.trim();
+      reload();
+    },
+  });
+  const archivedSel = h(
+    "select",
+    {
+      name: "archived",
+      "aria-label": "archived runs",
+      onchange: (e: Event) => {
+        filters.archived = archivedOf((e.target as HTMLSelectElement).value);
+        reload();
+      },
+    },
+    ARCHIVED_CHOICES.map((v) =>
+      h("option", { value: v, selected: filters.archived === v }, ARCHIVED_LABELS[v]),
+    ),
+  );
   const csv = h(
     "a",
     { class: "button", href: api.runsCsvUrl(filters), download: "runs.csv" },
@@ -324,6 +385,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       csv,
       compareBtn,
     ),
+    h("div", { class: "toolbar filter-bar" }, filterIn, archivedSel),
+    filterError,
     error,
     bulk.el,
     h("div", { class: "table-wrap" }, table),
@@ -511,6 +574,8 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       filters.task ||
       filters.method ||
       filters.tag ||
+      filters.filter ||
+      filters.archived !== "exclude" ||
       Object.keys(filters.params ?? {}).length,
     );
 
@@ -531,8 +596,19 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       jobs = jobsByRun(jobList.data);
       count = page.count;
       error.hidden = true;
+      filterError.hidden = true;
+      filterIn.classList.remove("invalid");
     } catch (e) {
       if ((e as Error).name === "AbortError") return;
+      const bad = queryFieldError(e, "filter");
+      if (bad) {
+        filterError.hidden = false;
+        filterError.textContent = `Filter: ${bad}`;
+        filterIn.classList.add("invalid");
+        runs = [];
+        count = 0;
+        return renderTable();
+      }
       error.hidden = false;
       error.textContent = `Could not load runs: ${(e as Error).message}`;
     }

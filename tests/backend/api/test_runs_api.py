@@ -120,3 +120,38 @@ def test_filter_by_run_ids(client: TestClient, make_run: MakeRun) -> None:
     assert ids(client, run_ids=f"{a},{c}") == sorted([a, c])
     bad = client.get("/api/runs", params={"run_ids": "1,x"})
     assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["query", "run_ids"]
+
+
+def test_filter_language_over_http(client: TestClient, make_run: MakeRun) -> None:
+    a = make_run(config={"alpha": 0.001}, tags=["paper"])
+    b = make_run(config={"alpha": 0.1}, tags=["paper"], method="penalty")
+    client.post(
+        f"/api/runs/{a['id']}/metrics", json={"eval/reward": {"step": [1], "value": [0.95]}}
+    )
+    assert ids(client, filter="params.alpha < 0.01 and metrics.eval/reward > 0.9") == [a["id"]]
+    assert ids(client, filter="tags.paper and not method = constrained") == [b["id"]]
+    assert ids(client, filter="  ") == sorted([a["id"], b["id"]])  # blank: no filter
+    r = client.get("/api/runs", params={"filter": "params.alpha < high"})
+    assert r.status_code == 422
+    detail = r.json()["detail"][0]
+    assert detail["loc"] == ["query", "filter"]
+    assert detail["msg"] == "params.alpha < needs a number, not 'high' at column 16"
+    r = client.get("/api/runs.csv", params={"filter": "seed ="})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "filter"]
+    assert client.get("/api/runs", params={"filter": "x" * 5000}).status_code == 422
+
+
+def test_archived_runs_are_hidden_until_asked_for(client: TestClient, make_run: MakeRun) -> None:
+    kept, old = make_run(), make_run(tags=["old"])
+    r = client.patch(f"/api/runs/{old['id']}", json={"archived": True})
+    assert r.status_code == 200 and r.json()["archived_at"]
+    assert ids(client) == [kept["id"]]
+    assert ids(client, tag="old") == []
+    assert ids(client, archived="only") == [old["id"]]
+    assert ids(client, archived="include") == sorted([kept["id"], old["id"]])
+    assert ids(client, run_ids=str(old["id"])) == [old["id"]]  # asked for by id: shown
+    assert client.get(f"/api/runs/{old['id']}").json()["archived_at"]  # its page still opens
+    r = client.get("/api/runs", params={"archived": "yes"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "archived"]
+    client.patch(f"/api/runs/{old['id']}", json={"archived": False})
+    assert ids(client) == sorted([kept["id"], old["id"]])
