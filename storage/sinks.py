@@ -46,6 +46,10 @@ class StoreSink:
     def get_run(self, run_id: int) -> dict:
         return self.store.get_run(run_id).to_dict()
 
+    def find_runs(self, filter: str) -> list[dict]:
+        runs, _ = self.store.list_runs(filter=filter, archived="include", limit=10_000)
+        return [r.to_dict() for r in runs]
+
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
         from sqlalchemy.exc import OperationalError
 
@@ -121,6 +125,10 @@ class HttpSink:
 
     def get_run(self, run_id: int) -> dict:
         return self._call("GET", url(protocol.RUN, run_id=run_id)).json()
+
+    def find_runs(self, filter: str) -> list[dict]:
+        query = {"filter": filter, "archived": "include", "limit": 10_000}
+        return self._call("GET", url(protocol.RUNS), params=query).json()["data"]
 
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
         r = self._call(

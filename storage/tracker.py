@@ -144,6 +144,10 @@ class Tracker:
         self._replay_spilled()
         return self.run_id
 
+    def find_runs(self, filter: str) -> list[dict]:
+        """Runs matching the filter language (storage/run_filter.py), archived ones too."""
+        return self._call(lambda: self.sink.find_runs(filter))
+
     def _need_run(self) -> int:
         if self.run_id is None:
             raise RuntimeError("call start_run() first")

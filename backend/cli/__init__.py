@@ -3,6 +3,7 @@
     serve            the API server and dashboard (serve.py)
     train, view      hand over to `python -m trainer` / `python -m trainer.viewer` (os.execv)
     submit, sweep    queue jobs on a running server over HTTP (remote.py)
+    import           runs from TensorBoard event files or MLflow (imports.py)
     worker           run queued jobs from the database without serving the API (worker.py)
 
 `train` and `view` replace this process: the backend and its CLI never import torch, and signals
@@ -34,7 +35,7 @@ class CliError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from backend.cli import remote, serve, worker
+    from backend.cli import imports, remote, serve, worker
 
     parser = Parser(prog="anycost", description="anycost: value-constrained RL lab")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -51,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     remote.add_commands(sub)
     worker.add_command(sub)
+    imports.add_command(sub)
     return parser
 
 
