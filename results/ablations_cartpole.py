@@ -34,9 +34,12 @@ def one_cov(epsilon: str) -> list[str]:
 
 # The preset's critic rate and covariance bound when each screen ran (both changed since), so
 # each row's options reproduce what it measured.
-OLD_CRITIC = ["--critic-lr", "0.0001"]
+# ε_μ was 5e-2 in the preset until scheduled+eps_mean_1e-2 measured better; "--epsilon-mean" given
+# twice takes the last, so eps_mean_1e-2's own value still wins.
+OLD_MEAN = ["--epsilon-mean", "0.05"]
+OLD_CRITIC = [*OLD_MEAN, "--critic-lr", "0.0001"]
 OLD_PRESET = [*OLD_CRITIC, *one_cov("0.00001")]
-NEW_CRITIC_OLD_COV = one_cov("0.00001")
+NEW_CRITIC_OLD_COV = [*OLD_MEAN, *one_cov("0.00001")]
 VARIANTS: dict[str, tuple[str, list[str]]] = {
     "baseline": ("the cartpole preset as it was when the issue was filed (critic_lr 1e-4)",
                  OLD_PRESET),
@@ -62,27 +65,27 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "critic_1e-3": ("the cartpole preset after the sample-efficiency screen (critic_lr 1e-3, ε_Σ "
                     "1e-5)", NEW_CRITIC_OLD_COV),
     "critic_1e-3+eps_cov_1e-4": ("the faster critic and ε_Σ 1e-4 (σ may fall 3.2× faster)",
-                                 one_cov("0.0001")),
+                                 [*OLD_MEAN, *one_cov("0.0001")]),
     "critic_1e-3+eps_cov_1e-3": ("the faster critic and ε_Σ 1e-3 (σ may fall 10× faster)",
-                                 one_cov("0.001")),
+                                 [*OLD_MEAN, *one_cov("0.001")]),
     "critic_1e-3+eps_cov_1e-3+max_std_0.6": ("ε_Σ 1e-3 with σ capped at 0.6 (init 0.5): σ may "
                                              "fall fast but not grow far while the swing-up is "
-                                             "learned", [*one_cov("0.001"), "--max-std",
+                                             "learned", [*OLD_MEAN, *one_cov("0.001"), "--max-std",
                                                          "0.6"]),
     # ε_Σ scheduled: Table IV's 1e-5 while the swing-up is learned (σ stays for exploration; 1e-3
     # from the start let seed 1's σ wander and cost it the swing-up), 1e-3 after 25k steps so σ
     # can fall in the balance states within the remaining budget.
     "critic_1e-3+eps_cov_1e-5_then_1e-3_at_25k": ("ε_Σ 1e-5 to env step 25k, then 1e-3",
-                                                  ["--epsilon-cov", "0.00001",
+                                                  [*OLD_MEAN, "--epsilon-cov", "0.00001",
                                                    "--epsilon-cov-final", "0.001",
                                                    "--epsilon-cov-after", "25000"]),
-    # On the scheduled preset (critic_lr 1e-3, ε_Σ 1e-5 then 1e-3 at 25k): Table I's constrained
+    # On the scheduled preset (critic_lr 1e-3, ε_Σ 1e-5 then 1e-3 at 25k, ε_μ 5e-2): Table I's constrained
     # seed 0 balanced at 60k and lost it by 100k with the M-step's mean KL above ε_μ = 5e-2.
     "scheduled+eps_mean_1e-2": ("the scheduled preset with ε_μ back at Table IV's 1e-2",
                                 ["--epsilon-mean", "0.01"]),
     "scheduled+replay50k": ("the scheduled preset with a replay of 50k transitions (the "
                             "swing-up era's data evicted once it balances)",
-                            ["--replay-size", "50000"]),
+                            [*OLD_MEAN, "--replay-size", "50000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 
@@ -132,6 +135,15 @@ READINGS: list[str] = [
     "at 1e-5) and the penalty contrast shrink (1.4× full, 1.8× last half, against 1.8× and "
     "2.2×), so the preset keeps Table IV's 1e-5. Either way σ upright stays near 0.08–0.11, far "
     "from the ~2e-3 the paper's last-half penalty implies.",
+    "The collapse after learning (hypothesis 0) on the scheduled preset, 100k env steps, seed 0 "
+    "(the seed that lost its balance in results/table1_cartpole_100k_scheduled_cov.md: last half "
+    "0.997 at 60k, 0.88 at 100k, mean KL 0.074 above ε_μ = 5e-2). With ε_μ back at Table IV's "
+    "1e-2 the run learned on to the end: policy-mean reward 0.865 / 0.999 (full / last half) "
+    "at 100k, its best evaluation the last, sampled penalty 1.26 / 0.25 N, σ upright 0.033, the "
+    "M-step's mean KL at most 0.018 (the table's max KL_μ column; 0.074 in the 5e-2 run). The "
+    "preset now takes ε_μ = 1e-2; Table I at 100k on it confirms with 2 seeds. A replay of 50k transitions "
+    "(scheduled+replay50k, ε_μ 5e-2) did not stop the swings (0.63 at 60k, 0.57 at 80k, 0.79 at "
+    "100k; max KL 0.072): the stale swing-up data is not what shakes the learned balance.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
