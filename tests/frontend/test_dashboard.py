@@ -553,9 +553,7 @@ def test_filter_language_and_archive_from_the_runs_page(page, dashboard: Dashboa
     page.press("input[name=filter]", "Enter")
     error = page.locator(".filter-error")
     error.wait_for()
-    assert error.inner_text() == (
-        "Filter: params.alpha < needs a number, not 'small' at column 45"
-    )
+    assert error.inner_text() == ("Filter: params.alpha < needs a number, not 'small' at column 45")
 
     page.fill("input[name=filter]", "experiment = filter-lang")
     page.press("input[name=filter]", "Enter")
@@ -578,3 +576,54 @@ def test_filter_language_and_archive_from_the_runs_page(page, dashboard: Dashboa
     assert api.get(f"/api/runs/{made[0]['id']}").json()["archived_at"] is None
     for r in made:  # the other tests' data set as it was
         api.delete(f"/api/runs/{r['id']}")
+
+
+def test_compare_parallel_coordinates_brush_and_a_metric_as_x(page, dashboard: Dashboard) -> None:
+    runs = [r for r in dashboard.runs
+            if r.task == "cartpole-swingup" and r.method in ("constrained", "unconstrained")]  # fmt: skip
+    ids = [r.id for r in runs]
+    page.goto(f"{dashboard.url}/compare?ids={','.join(map(str, ids))}&group=")
+    rows = page.locator(".compare-table tbody tr")
+    page.wait_for_function(
+        f"document.querySelectorAll('.compare-table tbody tr').length === {len(ids)}"
+    )
+    axis = page.locator('.pc-hit[data-axis="param:method"]')
+    assert page.locator('.pc-hit[data-axis="metric:eval/reward"]').count() == 1
+    # brush the top half of the method axis: "unconstrained" sorts after "constrained", on top
+    box = axis.bounding_box()
+    assert box is not None
+    x = box["x"] + box["width"] / 2
+    page.mouse.move(x, box["y"] + 2)
+    page.mouse.down()
+    page.mouse.move(x, box["y"] + box["height"] * 0.3, steps=5)
+    page.mouse.move(x, box["y"] + box["height"] * 0.45, steps=5)
+    page.mouse.up()
+    unconstrained = sum(r.method == "unconstrained" for r in runs)
+    wait_for(lambda: rows.count() == unconstrained, 10, "the table to keep the brushed runs")
+    assert page.locator(".pc-status").inner_text() == (
+        f"{unconstrained} of {len(ids)} runs kept by the brushes"
+    )
+    assert all("unconstrained" in t for t in rows.locator("td:first-child").all_inner_texts())
+    page.click("button[name=clear-brushes]")
+    wait_for(lambda: rows.count() == len(ids), 10, "every run back")
+
+    # the reward against the penalty: each point is a run's (penalty, reward) at one evaluation
+    page.select_option("select[name=x]", "metric:eval/penalty")
+    page.wait_for_url("**xkey=eval%2Fpenalty**")
+    chart = page.locator('.chart-card[data-key="eval/reward"] .chart-el')
+    page.wait_for_function(
+        '() => { const el = document.querySelector(\'.chart-card[data-key="eval/reward"] '
+        ".chart-el'); return el && el.uplot && el.uplot.series[0].label === 'eval/penalty'; }"
+    )
+    xs = chart.evaluate("el => Array.from(el.uplot.data[0])")
+    series = dashboard.api.get(
+        "/api/metrics", params={"run_ids": ",".join(map(str, ids)), "keys": "eval/penalty"}
+    ).json()["runs"]
+    stored = sorted({v for s in series.values() for v in s["eval/penalty"]["value"]})
+    assert xs == pytest.approx(stored, abs=1e-12)
+    page.check("input[name=logx]")
+    page.wait_for_url("**logx=1**")
+    page.wait_for_function(
+        "() => document.querySelector('.chart-card[data-key=\"eval/reward\"] .chart-el')"
+        ".uplot.scales.x.distr === 3"
+    )

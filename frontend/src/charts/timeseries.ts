@@ -32,6 +32,12 @@ export interface ChartSpec {
   /** x is wall time: seconds since the run's first point */
   xTime: boolean;
   logY: boolean;
+  /** log-scale x (points at x ≤ 0 must already be left out) */
+  logX?: boolean;
+  /** x is this metric's value, not steps or time */
+  xLabel?: string;
+  /** join across gaps: lines whose points fall between other lines' x values (metric x) */
+  spanGaps?: boolean;
   height?: number;
   lines: LineSpec[];
   bands?: BandSpec[];
@@ -66,15 +72,16 @@ export class ChartGroup {
     };
     const series: uPlot.Series[] = [
       {
-        label: spec.xTime ? "elapsed" : "step",
-        value: (_u, v) => (v == null ? "–" : spec.xTime ? fmtDuration(v) : String(v)),
+        label: spec.xLabel ?? (spec.xTime ? "elapsed" : "step"),
+        value: (_u, v) =>
+          v == null ? "–" : spec.xTime ? fmtDuration(v) : spec.xLabel ? fmtNum(v) : String(v),
       },
       ...spec.lines.map((l) => ({
         label: l.label,
         stroke: l.faint ? withAlpha(l.color, 0.25) : l.color,
         width: l.width ?? (l.faint ? 1 : 1.75),
         dash: l.dash,
-        spanGaps: false,
+        spanGaps: spec.spanGaps ?? false,
         // A key set to undefined would replace uPlot's default (dots while the points are
         // sparse) with "never": a run with one evaluation then showed an empty chart.
         points: l.faint ? { show: false } : { size: 4 },
@@ -91,11 +98,15 @@ export class ChartGroup {
         fill: withAlpha(b.color, 0.18),
       })),
       scales: {
-        x: { time: false },
+        x: spec.logX ? { time: false, distr: 3, log: 10 } : { time: false },
         y: spec.logY ? { distr: 3, log: 10 } : { auto: true },
       },
       axes: [
-        { ...axis, values: (_u, vals) => (spec.xTime ? fmtElapsedTicks(vals) : fmtTicks(vals)) },
+        {
+          ...axis,
+          label: spec.xLabel,
+          values: (_u, vals) => (spec.xTime ? fmtElapsedTicks(vals) : fmtTicks(vals)),
+        },
         { ...axis, size: 52, values: (_u, vals) => fmtTicks(vals) },
       ],
       legend: { live: true },

@@ -67,6 +67,13 @@ export class CurveSet {
   }
 }
 
+/** The curve without its points at x ≤ 0, which a log-scale x axis cannot place. */
+export function positiveX(c: Curve, logX: boolean): Curve {
+  if (!logX) return c;
+  const keep = c.x.map((x) => x > 0);
+  return { x: c.x.filter((_, i) => keep[i]), y: c.y.filter((_, i) => keep[i]) };
+}
+
 /** Whether the constraint bound belongs on this chart (per-step reward keys). */
 export function isRewardKey(key: string): boolean {
   const last = key.split("/").pop() ?? "";

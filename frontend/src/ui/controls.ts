@@ -1,6 +1,7 @@
 /**
- * The chart controls shared by Run and Compare: x axis (env steps or wall time), EMA weight,
- * log-scale y. Their state lives in the URL query so a shared link opens the same view.
+ * The chart controls shared by Run and Compare: x axis (env steps, wall time or, in Compare, any
+ * metric), EMA weight, log-scale x and y. Their state lives in the URL query so a shared link
+ * opens the same view.
  */
 
 import type { XAxis } from "../lib/curves";
@@ -9,16 +10,23 @@ import { h } from "./dom";
 
 export interface ChartState {
   x: XAxis;
+  /** a metric key as the x axis instead of `x` (Compare), or null */
+  xMetric: string | null;
   smooth: number;
   logY: boolean;
+  logX: boolean;
 }
+
+const METRIC_PREFIX = "metric:";
 
 export function readChartState(q: URLSearchParams): ChartState {
   const s = Number(q.get("smooth"));
   return {
     x: q.get("x") === "wall_time" ? "wall_time" : "step",
+    xMetric: q.get("xkey") || null,
     smooth: q.has("smooth") && Number.isFinite(s) ? Math.min(Math.max(s, 0), 0.99) : 0.6,
     logY: q.get("log") === "1",
+    logX: q.get("logx") === "1",
   };
 }
 
@@ -27,16 +35,20 @@ export function writeChartState(st: ChartState): void {
   st.x === "step" ? q.delete("x") : q.set("x", st.x);
   q.set("smooth", String(st.smooth));
   st.logY ? q.set("log", "1") : q.delete("log");
+  st.logX ? q.set("logx", "1") : q.delete("logx");
+  st.xMetric ? q.set("xkey", st.xMetric) : q.delete("xkey");
   setQuery(q);
 }
 
 /**
  * The controls bar. `changed(what)` is called after the state changed: "smooth" only needs new
- * data for the charts, "x" and "log" need the charts rebuilt.
+ * data for the charts, "x" and "log" need the charts rebuilt. With `metricKeys` the x axis can
+ * also be any of those metrics (Compare).
  */
 export function chartControls(
   st: ChartState,
   changed: (what: "x" | "smooth" | "log") => void,
+  metricKeys?: readonly string[],
 ): HTMLElement {
   const out = h("output", { class: "mono" }, st.smooth.toFixed(2));
   return h(
@@ -51,17 +63,32 @@ export function chartControls(
         {
           name: "x",
           onchange: (e: Event) => {
-            st.x = (e.target as HTMLSelectElement).value as XAxis;
+            const v = (e.target as HTMLSelectElement).value;
+            if (v.startsWith(METRIC_PREFIX)) {
+              st.xMetric = v.slice(METRIC_PREFIX.length);
+            } else {
+              st.xMetric = null;
+              st.x = v as XAxis;
+            }
             writeChartState(st);
             changed("x");
           },
         },
-        h("option", { value: "step", selected: st.x === "step" }, "env steps"),
+        h("option", { value: "step", selected: !st.xMetric && st.x === "step" }, "env steps"),
         h(
           "option",
-          { value: "wall_time", selected: st.x === "wall_time" },
+          { value: "wall_time", selected: !st.xMetric && st.x === "wall_time" },
           "wall time (since start)",
         ),
+        metricKeys
+          ? h(
+              "optgroup",
+              { label: "a metric (paired by step)" },
+              metricKeys.map((k) =>
+                h("option", { value: METRIC_PREFIX + k, selected: st.xMetric === k }, k),
+              ),
+            )
+          : null,
       ),
     ),
     h(
@@ -98,6 +125,21 @@ export function chartControls(
         },
       }),
       "log y",
+    ),
+    h(
+      "label",
+      { class: "check" },
+      h("input", {
+        type: "checkbox",
+        name: "logx",
+        checked: st.logX,
+        onchange: (e: Event) => {
+          st.logX = (e.target as HTMLInputElement).checked;
+          writeChartState(st);
+          changed("log");
+        },
+      }),
+      "log x",
     ),
     h("span", { class: "muted small" }, "drag to zoom · double-click to reset"),
   );

@@ -2,7 +2,8 @@
  * Compare view: the selected runs' curves overlaid, one chart per chosen metric; grouped by
  * any params (method, alpha, target …) each group is drawn as its mean with a band across its runs
  * (seeds): ± std, ± standard error or the 95 % CI (`band=`), and a table gives each group's
- * latest values as mean ± std.
+ * latest values as mean ± std. Parallel coordinates (params that vary → the charts' metrics) brush
+ * the runs down: the table, the params diff and the charts then show the runs kept.
  */
 
 import { api } from "../api/client";
@@ -11,6 +12,8 @@ import type { Run } from "../api/types";
 import { ChartGroup, forLog, type Columns, type LineSpec } from "../charts/timeseries";
 import { color } from "../charts/theme";
 import { paramsDiff } from "../lib/params-diff";
+import { brushed, buildAxes, type Brushes } from "../lib/parallel";
+import { parallelChart } from "../charts/parallel";
 import {
   BAND_KINDS,
   aggregateSeeds,
@@ -18,7 +21,8 @@ import {
   meanStd,
   type BandKind,
 } from "../lib/aggregate";
-import { CurveSet, chartColumns } from "../lib/curves";
+import { CurveSet, chartColumns, positiveX } from "../lib/curves";
+import { pairByStep } from "../lib/xmetric";
 import { ema } from "../lib/ema";
 import { fmtNum } from "../lib/format";
 import {
@@ -68,6 +72,9 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   let bandKind: BandKind = (query.get("band") ?? "std") in BAND_KINDS ? (query.get("band") as BandKind) : "std"; // prettier-ignore
   let keys = (query.get("keys") ?? "").split(",").filter(Boolean);
   let runs: Run[] = [];
+  const brushes: Brushes = new Map();
+  let kept: Set<number> | null = null; // run ids inside the parallel coordinates' brushes
+  const shown = () => (kept ? runs.filter((r) => kept!.has(r.id)) : runs);
   const curves = new Map<number, CurveSet>();
   let charts = new ChartGroup();
 
@@ -81,9 +88,23 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   };
 
   const header = h("div", { class: "toolbar" });
-  const controls = chartControls(st, () => renderCharts());
+  const controls = h("span");
+  const renderControls = () =>
+    mount(
+      controls,
+      chartControls(
+        st,
+        (what) =>
+          what === "x" && st.xMetric && !curvesHave(st.xMetric)
+            ? void loadSeries()
+            : renderCharts(),
+        summaryKeys(runs),
+      ),
+    );
+  const curvesHave = (key: string) => [...curves.values()].some((c) => c.has(key));
   const summary = h("section", { class: "card" });
   const diffCard = h("section", { class: "card params-diff" });
+  const parallelCard = h("section", { class: "card parallel-card" });
   const chartsEl = h("div", { class: "chart-grid wide" });
   const error = h("div", { class: "error", hidden: true });
   mount(
@@ -93,6 +114,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     header,
     h("div", { class: "toolbar" }, controls),
     summary,
+    parallelCard,
     diffCard,
     chartsEl,
   );
@@ -227,7 +249,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   };
 
   const renderSummary = () => {
-    const groups = groupRuns(runs, groupBy);
+    const groups = groupRuns(shown(), groupBy);
     mount(
       summary,
       h("h2", null, groupBy.length ? `Groups by ${groupBy.join(", ")}` : "Runs"),
@@ -290,17 +312,36 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     data: Columns;
     bands: { upper: number; lower: number; color: string }[];
   } => {
-    const groups = groupRuns(runs, groupBy);
+    const groups = groupRuns(shown(), groupBy);
     const tables: uPlot.AlignedData[] = [];
     const lines: LineSpec[] = [];
     const bands: { upper: number; lower: number; color: string }[] = [];
     // The unsmoothed curve goes faint behind its EMA, as on the run page, so the chart's last
     // point can be read against the table's latest value; with many groups it would be clutter.
     const withRaw = st.smooth > 0 && groups.length <= RAW_CURVES_MAX_GROUPS;
+    if (st.xMetric) {
+      // Against another metric each run is its own line: runs' x values differ, so there is
+      // no common x to average seeds over.
+      groups.forEach((g, gi) =>
+        g.runs.forEach((r) => {
+          const cs = curves.get(r.id);
+          if (!cs) return;
+          const c = pairByStep(cs.get(key, "step"), cs.get(st.xMetric!, "step"), st.logX);
+          if (!c.x.length) return;
+          tables.push([c.x, forLog(c.y, st.logY)]);
+          lines.push({
+            label: g.runs.length > 1 ? `${g.label} #${r.id}` : g.label,
+            color: color(gi),
+          });
+        }),
+      );
+      const data = (tables.length ? uPlot.join(tables) : [[]]) as unknown as Columns;
+      return { lines, data, bands };
+    }
     groups.forEach((g, gi) => {
       const c = color(gi);
       const cs = g.runs
-        .map((r) => curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] })
+        .map((r) => positiveX(curves.get(r.id)?.along(key, st.x) ?? { x: [], y: [] }, st.logX))
         .filter((cv) => cv.x.length);
       if (!cs.length) return;
       if (!groupBy.length || cs.length === 1) {
@@ -339,7 +380,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     for (const key of keys) {
       const { lines, data, bands } = chartData(key);
       const el = h("div", { class: "chart-el" });
-      const points = runs.reduce((n, r) => n + (curves.get(r.id)?.count(key) ?? 0), 0);
+      const points = shown().reduce((n, r) => n + (curves.get(r.id)?.count(key) ?? 0), 0);
       chartsEl.append(
         h(
           "div",
@@ -356,7 +397,17 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       }
       charts.add(
         el,
-        { title: key, xTime: st.x === "wall_time", logY: st.logY, height: 260, lines, bands },
+        {
+          title: st.xMetric ? `${key} against ${st.xMetric}` : key,
+          xTime: !st.xMetric && st.x === "wall_time",
+          xLabel: st.xMetric ?? undefined,
+          spanGaps: Boolean(st.xMetric),
+          logY: st.logY,
+          logX: st.logX,
+          height: 260,
+          lines,
+          bands,
+        },
         data,
       );
     }
@@ -365,8 +416,9 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
   // What sets the runs apart (lib/params-diff.ts): only the params that differ, runs as columns,
   // a value unlike the first run's highlighted.
   const renderDiff = () => {
-    const d = paramsDiff(runs);
-    diffCard.hidden = runs.length < 2;
+    const visible = shown();
+    const d = paramsDiff(visible);
+    diffCard.hidden = visible.length < 2;
     mount(
       diffCard,
       h("h2", null, "Params that differ"),
@@ -384,7 +436,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
                   "tr",
                   null,
                   h("th", null, "param"),
-                  runs.map((r) => h("th", null, h("a", { href: `/runs/${r.id}` }, `#${r.id}`))),
+                  visible.map((r) => h("th", null, h("a", { href: `/runs/${r.id}` }, `#${r.id}`))),
                 ),
               ),
               h(
@@ -408,8 +460,60 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     );
   };
 
+  // Params that vary → the charts' metrics; a brush keeps runs for the table, diff and charts.
+  const renderParallel = () => {
+    const params = varyingParams(runs).filter((p) => p !== "seed" || groupBy.length === 0);
+    const axes = buildAxes(runs, params, keys);
+    parallelCard.hidden = runs.length < 2 || axes.length < 2;
+    if (parallelCard.hidden) return;
+    for (const id of [...brushes.keys()]) if (!axes.some((a) => a.id === id)) brushes.delete(id);
+    // new values (a live refresh) can move runs in or out of a brush
+    kept = brushes.size
+      ? new Set(brushed(axes, brushes, runs.length).map((i) => runs[i].id))
+      : null;
+    const groups = groupRuns(runs, groupBy);
+    const colorOf = new Map<number, string>();
+    groups.forEach((g, gi) => g.runs.forEach((r) => colorOf.set(r.id, color(gi))));
+    const status = h("span", { class: "muted small pc-status" });
+    const say = () => {
+      status.textContent = kept
+        ? `${kept.size} of ${runs.length} runs kept by the brushes`
+        : "drag along an axis to keep a range; click it to clear";
+    };
+    const el = h("div", { class: "parallel-el" });
+    mount(
+      parallelCard,
+      h("h2", null, "Parallel coordinates"),
+      status,
+      h("button", { type: "button", name: "clear-brushes", class: "button", onclick: () => {
+        brushes.clear();
+        kept = null;
+        renderAll();
+      } }, "Clear"), // prettier-ignore
+      el,
+    );
+    say();
+    parallelChart(el, {
+      axes,
+      lines: runs.map((r) => ({
+        color: colorOf.get(r.id) ?? color(0),
+        label: `#${r.id} ${runLabel(r)}`,
+      })),
+      brushes,
+      changed: (idx) => {
+        kept = brushes.size ? new Set(idx.map((i) => runs[i].id)) : null;
+        say();
+        renderSummary();
+        renderDiff();
+        renderCharts();
+      },
+    });
+  };
+
   const renderAll = () => {
+    renderControls();
     renderHeader();
+    renderParallel(); // first: it settles which runs the brushes keep
     renderSummary();
     renderDiff();
     renderCharts();
@@ -426,7 +530,11 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     return Math.min(Math.max(Math.round(perChart), 200), 1000);
   };
 
-  const fetchSeries = () => api.metrics(ids, { keys, max_points: pointsPerChart() });
+  const fetchSeries = () =>
+    api.metrics(ids, {
+      keys: st.xMetric && !keys.includes(st.xMetric) ? [...keys, st.xMetric] : keys,
+      max_points: pointsPerChart(),
+    });
 
   const loadSeries = async (pending?: ReturnType<typeof fetchSeries>) => {
     if (!keys.length) return renderAll();

@@ -10,7 +10,7 @@ import { subscribe } from "../api/stream";
 import type { Artifact, RunDetail } from "../api/types";
 import { ChartGroup } from "../charts/timeseries";
 import { color } from "../charts/theme";
-import { CurveSet, chartColumns, groupKeys, isRewardKey } from "../lib/curves";
+import { CurveSet, chartColumns, groupKeys, isRewardKey, positiveX } from "../lib/curves";
 import { fmtDuration, fmtNum, fmtSteps } from "../lib/format";
 import {
   HEADLINE_KEYS,
@@ -250,7 +250,12 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
   };
 
   const columns = (key: string) =>
-    chartColumns(curves.along(key, st.x), st.smooth, st.logY, isRewardKey(key) ? bound() : null);
+    chartColumns(
+      positiveX(curves.along(key, st.x), st.logX),
+      st.smooth,
+      st.logY,
+      isRewardKey(key) ? bound() : null,
+    );
 
   const addChart = (key: string, grid: HTMLElement, i: number) => {
     const el = h("div", { class: "chart-el" });
@@ -268,6 +273,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
         title: key,
         xTime: st.x === "wall_time",
         logY: st.logY,
+        logX: st.logX,
         lines: [
           { label: "raw", color: c, faint: true },
           { label: st.smooth > 0 ? `EMA ${st.smooth.toFixed(2)}` : "value", color: c },

@@ -286,7 +286,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   const search = h("input", {
     type: "search",
     name: "q",
-    placeholder: "filter: name, task, method, params…",
+    placeholder: "search: name, task, method, notes, params…",
     value: filters.q,
     class: "grow",
     oninput: debounce((e: Event) => {
