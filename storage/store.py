@@ -210,19 +210,29 @@ class Store:
                 )
             )
         desc = order_by.startswith("-")
-        col = order_by.lstrip("-+")
-        if col not in ORDERABLE:
-            raise InvalidBatch(f"order_by must be one of {sorted(ORDERABLE)}", "order_by")
-        # Sorted and paged by the database: a page of 50 out of 10,000 runs reads 50 rows. Nulls
-        # last ascending and first descending, ties by id: the order is the same on SQLite and
+        # Sorted and paged by the database: a page of 50 out of 10,000 runs reads 50 rows. Runs
+        # without a value sort last either way, ties by id: the order is the same on SQLite and
         # PostgreSQL (whose own NULLS default differs).
-        by, missing = getattr(R, col), getattr(R, col).is_(None)
-        order = (missing.desc(), by.desc()) if desc else (missing.asc(), by.asc())
+        order = []
+        for by in order_columns(order_by.lstrip("-+")):
+            order += [by.is_(None).asc(), by.desc() if desc else by.asc()]
         q = q.order_by(*order, R.id.asc())
         with self._read() as s:
             total = s.scalar(select(func.count()).select_from(q.order_by(None).subquery()))
             page = list(s.scalars(q.offset(offset).limit(limit)))
             return [entities.Run.of(r) for r in page], int(total or 0)
+
+    def run_facets(self) -> dict[str, list[str]]:
+        """The distinct tasks and methods of the runs that are not archived (the Runs page's
+        selects), read by the database rather than by loading every run."""
+        R = models.Run
+        out: dict[str, list[str]] = {}
+        with self._read() as s:
+            for name in ("task", "method"):
+                col = getattr(R, name)
+                q = select(col).where(col.is_not(None), R.archived_at.is_(None)).distinct()
+                out[name] = sorted(s.scalars(q))
+        return out
 
     def update_run(
         self,
@@ -488,6 +498,28 @@ def _run_row(s, run_id: int) -> models.Run:
 def _check_status(status: str) -> None:
     if status not in RUN_STATUSES:
         raise InvalidBatch(f"status must be one of {', '.join(RUN_STATUSES)}", "status")
+
+
+def order_columns(name: str) -> list[Any]:
+    """What `order_by` names, as the expressions to sort by: a runs column, `metrics.KEY` (the
+    latest value) or `params.KEY` (numbers by value, then text alphabetically). InvalidBatch
+    for anything else."""
+    R = models.Run
+    if name in ORDERABLE:
+        return [getattr(R, name)]
+    head, _, key = name.partition(".")
+    if key and head in ("metrics", "metric"):
+        L = models.LatestMetric
+        return [select(L.value).where(L.run_id == R.id, L.key == key).scalar_subquery()]
+    if key and head in ("params", "param"):
+        P = models.Param
+        of_run = (P.run_id == R.id, P.key == key)
+        return [select(P.num).where(*of_run).scalar_subquery(),
+                select(P.value).where(*of_run).scalar_subquery()]  # fmt: skip
+    raise InvalidBatch(
+        f"order_by must be one of {', '.join(sorted(ORDERABLE))}, metrics.KEY or params.KEY",
+        "order_by",
+    )
 
 
 def _param_row(run_id: int, key: str, text: str) -> models.Param:

@@ -11,9 +11,10 @@ from fastapi.exceptions import RequestValidationError
 from backend.api.bounds import IdQuery, Offset, parse_ids
 from backend.api.errors import field_error
 from storage import RUN_STATUSES
+from storage.errors import InvalidBatch
 from storage.run_filter import MAX_FILTER_CHARS, InvalidFilter
 from storage.run_filter import check as check_filter
-from storage.store import ORDERABLE
+from storage.store import ORDERABLE, order_columns
 
 PARAM_PREFIX = "param."
 
@@ -76,7 +77,11 @@ def run_filters(
     offset: Offset = 0,
     order_by: Annotated[
         str,
-        Query(description="column, '-' in front for descending: " + ", ".join(sorted(ORDERABLE))),
+        Query(
+            description="'-' in front for descending: "
+            + ", ".join(sorted(ORDERABLE))
+            + ", metrics.KEY (latest value) or params.KEY"
+        ),
     ] = "-created_at",
     filter: Annotated[
         str | None,
@@ -96,10 +101,14 @@ def run_filters(
     for s in statuses or []:
         if s not in RUN_STATUSES:
             raise _invalid("status", f"unknown status {s!r}; one of {', '.join(RUN_STATUSES)}")
-    if order_by.lstrip("+-") not in ORDERABLE:
+    try:
+        order_columns(order_by.lstrip("+-"))
+    except InvalidBatch:
         raise _invalid(
-            "order_by", f"cannot order by {order_by!r}; one of {', '.join(sorted(ORDERABLE))}"
-        )
+            "order_by",
+            f"cannot order by {order_by!r}; one of {', '.join(sorted(ORDERABLE))}, "
+            "metrics.KEY or params.KEY",
+        ) from None
     ids = parse_ids([i for i in run_ids.split(",") if i.strip()], "run_ids") if run_ids else None
     params = {
         k[len(PARAM_PREFIX) :]: v

@@ -79,9 +79,14 @@ def test_runs_table_filters_sorts_and_exports(page, dashboard: Dashboard) -> Non
         f"document.querySelectorAll('.runs-table tbody tr[data-run-id]').length === {want}"
     )
     assert want >= 2
-    page.click('th[data-col="h:penalty"]')
-    shown = [float(t) for t in page.locator('td[data-col="h:penalty"]').all_inner_texts()]
-    assert shown == sorted(shown)
+    page.click('th[data-col="h:penalty"]')  # sorted by the server: the page reloads in order
+    penalties = lambda: [  # noqa: E731
+        float(t) for t in page.locator('td[data-col="h:penalty"]').all_inner_texts()
+    ]
+    wait_for(lambda: penalties() == sorted(penalties()) and len(penalties()) == want, 10,
+             "the rows sorted by penalty")  # fmt: skip
+    page.click('th[data-col="h:penalty"]')  # and descending
+    wait_for(lambda: penalties() == sorted(penalties(), reverse=True), 10, "descending")
 
     # Selecting runs leads to Compare with those runs.
     page.fill("input[name=param]", "")
@@ -627,3 +632,33 @@ def test_compare_parallel_coordinates_brush_and_a_metric_as_x(page, dashboard: D
         "() => document.querySelector('.chart-card[data-key=\"eval/reward\"] .chart-el')"
         ".uplot.scales.x.distr === 3"
     )
+
+
+def test_runs_are_paged_and_sorted_by_the_server(page, dashboard: Dashboard) -> None:
+    api = dashboard.api
+    made = [api.post("/api/runs", json={"experiment": "paging", "name": f"p{i:03d}",
+                                        "config": {"alpha": (i * 7) % 130}}).json()["id"]
+            for i in range(130)]  # fmt: skip
+    try:
+        page.goto(f"{dashboard.url}/runs?filter=experiment%20%3D%20paging")
+        info = page.locator(".footer-line > span.muted").first
+        wait_for(lambda: info.inner_text() == "1–100 of 130 runs", 10, "the first page")
+        assert row_count(page) == 100 and "page 1 of 2" in page.locator(".pager").inner_text()
+        page.click("button[name=next-page]")
+        wait_for(lambda: info.inner_text() == "101–130 of 130 runs", 10, "the second page")
+        ids = lambda: [
+            int(i)
+            for i in page.locator(".runs-table tbody tr[data-run-id]").evaluate_all(
+                "els => els.map(e => e.dataset.runId)"
+            )
+        ]  # noqa: E731, E501
+        assert ids() == sorted(made, reverse=True)[100:]  # newest first, the oldest 30 here
+        assert "page=1" in page.url
+        # a sort by a param orders all 130 runs, not the page in hand: back to page 1
+        page.click('th[data-col="p:alpha"]')
+        wait_for(lambda: info.inner_text() == "1–100 of 130 runs", 10, "page 1, sorted")
+        alphas = [int(t) for t in page.locator('td[data-col="p:alpha"]').all_inner_texts()]
+        assert alphas == list(range(100))
+    finally:
+        for run_id in made:
+            api.delete(f"/api/runs/{run_id}")

@@ -129,3 +129,23 @@ def test_quoted_keys_and_values(store: Store) -> None:
     assert [r.id for r in store.list_runs(filter="params.\"my key\" = 'two words'")[0]] == [a]
     # a quoted number is text: '1' matches the text 1, as does the number 1
     assert len(store.list_runs(filter="params.\"my key\" = '1'")[0]) == 1
+
+
+@pytest.mark.parametrize(
+    ("order_by", "expected"),
+    [
+        ("metrics.eval/reward", ["c2", "p1", "c1", "p2"]),  # 0.5, 0.91, 0.95 by latest; NaN last
+        ("-metrics.eval/reward", ["c1", "p1", "c2", "p2"]),  # missing values stay last
+        ("params.alpha", ["c2", "c1", "p1", "p2"]),  # 1e-05 < 0.001 < 0.1 as numbers, text after
+        ("-params.alpha", ["p1", "c1", "c2", "p2"]),
+        ("params.note", ["c2", "c1", "p1", "p2"]),  # only c2 has it; ties by id
+    ],
+)
+def test_runs_sort_in_sql_by_a_metric_or_a_param(
+    store: Store, lab: dict[str, int], order_by: str, expected: list[str]
+) -> None:
+    by_id = {v: k for k, v in lab.items()}
+    page, count = store.list_runs(order_by=order_by, limit=10)
+    assert [by_id[r.id] for r in page] == expected and count == 4
+    page, _ = store.list_runs(order_by=order_by, limit=2, offset=1)  # pages of the same order
+    assert [by_id[r.id] for r in page] == expected[1:3]

@@ -185,14 +185,14 @@ def test_order_limit_offset(store: Store, six_runs: dict[str, int]) -> None:
 
 
 def test_sorting_by_a_column_with_gaps_is_the_same_on_both_databases(store: Store) -> None:
-    """Paged by the database: runs without a seed come last ascending and first descending
-    (PostgreSQL's own default puts them the other way), ties in id order."""
+    """Paged by the database: runs without a seed come last in both directions, as the Runs
+    table sorts them (PostgreSQL's own default puts them first descending), ties in id order."""
     ids = [store.create_run(seed=n).id for n in (2, None, 1, 0, 2)]
     asc, total = store.list_runs(order_by="seed")
     assert [r.seed for r in asc] == [0, 1, 2, 2, None] and total == 5
     assert [r.id for r in asc][2:4] == [ids[0], ids[4]]  # the tie keeps id order
-    desc, _ = store.list_runs(order_by="-seed", limit=2)
-    assert [r.seed for r in desc] == [None, 2]
+    desc, _ = store.list_runs(order_by="-seed")
+    assert [r.seed for r in desc] == [2, 2, 1, 0, None]
     page, total = store.list_runs(order_by="seed", limit=2, offset=3)
     assert [r.seed for r in page] == [2, None] and total == 5
     tagged, total = store.list_runs(tag="missing", order_by="name")

@@ -12,6 +12,7 @@ from backend.api.schemas.runs import (
     ParamsPublic,
     RunCreate,
     RunDetail,
+    RunFacetsPublic,
     RunPublic,
     RunsPublic,
     RunUpdate,
@@ -43,6 +44,12 @@ def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
     summaries = store.metric_summary([r.id for r in runs]) if runs else {}
     data = [RunPublic(**r.to_dict(), summary=summaries.get(r.id, {})) for r in runs]
     return RunsPublic(data=data, count=count)
+
+
+@router.get(RUNS + "/facets")  # before RUN: "facets" is not a run id
+def run_facets(store: StoreDep) -> RunFacetsPublic:
+    """The tasks and methods that runs have (the Runs page's filter selects)."""
+    return RunFacetsPublic(**store.run_facets())
 
 
 @router.get(RUN)

@@ -64,6 +64,11 @@ class RunDetail(RunPublic):
     """the flattened config (and logged params), as stored for filtering"""
 
 
+class RunFacetsPublic(BaseModel):
+    task: list[str]
+    method: list[str]
+
+
 class RunsPublic(BaseModel):
     data: list[RunPublic]
     count: int

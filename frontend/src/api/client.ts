@@ -140,8 +140,17 @@ export const api = {
   session: () => get<Json<"/api/session">>("/api/session"),
   signIn: (token: string) => post<void>("/api/session", { token }),
   signOut: () => request<void>("/api/session", { method: "DELETE" }),
-  listRuns: (f: RunFilters = {}, limit = 1000, signal?: AbortSignal) =>
-    get<Json<"/api/runs">>(withQuery("/api/runs", { ...runFilterQuery(f), limit }), signal),
+  listRuns: (
+    f: RunFilters = {},
+    limit = 1000,
+    signal?: AbortSignal,
+    page: { offset?: number; order_by?: string } = {},
+  ) =>
+    get<Json<"/api/runs">>(
+      withQuery("/api/runs", { ...runFilterQuery(f), limit, ...page }),
+      signal,
+    ),
+  runFacets: (signal?: AbortSignal) => get<Json<"/api/runs/facets">>("/api/runs/facets", signal),
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),
   getRun: (id: number, signal?: AbortSignal) =>
     get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),

@@ -377,6 +377,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/facets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Run Facets
+         * @description The tasks and methods that runs have (the Runs page's filter selects).
+         */
+        get: operations["run_facets_api_runs_facets_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/{run_id}": {
         parameters: {
             query?: never;
@@ -1256,6 +1276,13 @@ export interface components {
             task: string | null;
             /** Updated At */
             updated_at: string;
+        };
+        /** RunFacetsPublic */
+        RunFacetsPublic: {
+            /** Method */
+            method: string[];
+            /** Task */
+            task: string[];
         };
         /** RunPublic */
         RunPublic: {
@@ -2229,7 +2256,7 @@ export interface operations {
                 run_ids?: string | null;
                 limit?: number;
                 offset?: number;
-                /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
+                /** @description '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task, metrics.KEY (latest value) or params.KEY */
                 order_by?: string;
                 /** @description the filter language, e.g. `method = constrained and params.alpha < 0.01 and metrics.eval/reward > 0.9 and tags.paper` (storage/run_filter.py) */
                 filter?: string | null;
@@ -2333,7 +2360,7 @@ export interface operations {
                 run_ids?: string | null;
                 limit?: number;
                 offset?: number;
-                /** @description column, '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task */
+                /** @description '-' in front for descending: created_at, ended_at, id, method, name, seed, started_at, status, task, metrics.KEY (latest value) or params.KEY */
                 order_by?: string;
                 /** @description the filter language, e.g. `method = constrained and params.alpha < 0.01 and metrics.eval/reward > 0.9 and tags.paper` (storage/run_filter.py) */
                 filter?: string | null;
@@ -2368,6 +2395,33 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
                 };
+            };
+        };
+    };
+    run_facets_api_runs_facets_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RunFacetsPublic"];
+                };
+            };
+            /** @description Host header not allowed */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
         };
     };

@@ -1,8 +1,9 @@
 /**
  * Runs view: the table of runs with filters (text, status, task, method, param=value, tag, the
- * filter language, archived) sent to the API, client-side sorting, configurable metric columns, selection → Compare, CSV export of
- * the same filters, and live refresh from the all-runs stream. Runs launched as jobs show the
- * job's progress and ETA (GET /api/jobs, matched by run_id) and cancel / retry buttons.
+ * filter language, archived) sent to the API, sorted and paged by the server (PAGE_SIZE runs a
+ * page: 10,000 runs cost what 100 do), configurable metric columns, selection → Compare, CSV
+ * export of the same filters, and live refresh from the all-runs stream. Runs launched as jobs
+ * show the job's progress and ETA (GET /api/jobs, matched by run_id) and cancel / retry buttons.
  */
 
 import {
@@ -43,6 +44,27 @@ interface Col {
 }
 
 const COLS_KEY = "anycost.runs.columns";
+export const PAGE_SIZE = 100;
+
+/**
+ * The server's `order_by` for a column, or null for the columns only the page in hand can be
+ * sorted by (progress, duration: they come from jobs and clocks, not the store). A headline
+ * column sorts by the first of its keys that a run on the page has.
+ */
+export function serverOrder(id: string, runs: readonly Run[]): string | null {
+  if (id === "id" || id === "name" || id === "status") return id;
+  if (id.startsWith("p:")) {
+    const name = id.slice(2);
+    return ["task", "method", "seed"].includes(name) ? name : `params.${name}`;
+  }
+  if (id.startsWith("m:")) return `metrics.${id.slice(2)}`;
+  if (id.startsWith("h:")) {
+    const keys = HEADLINE_KEYS[id.slice(2)] ?? [];
+    const key = keys.find((k) => runs.some((r) => r.summary?.[k])) ?? keys[0];
+    return key ? `metrics.${key}` : null;
+  }
+  return null;
+}
 const DEFAULT_METRIC_COLS = ["h:reward", "h:penalty"];
 
 /** "alpha=0.001, target=0.1" → {alpha: "0.001", target: "0.1"} */
@@ -231,6 +253,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     archived: archivedOf(query.get("archived")),
   };
   let sort = query.get("sort") ?? "-id";
+  let page = Math.max(0, Math.floor(Number(query.get("page") ?? 0)) || 0);
   let metricCols: string[] = (
     query.get("cols") ??
     localStorage.getItem(COLS_KEY) ??
@@ -260,6 +283,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     if (filters.filter) q.set("filter", filters.filter);
     if (filters.archived !== "exclude") q.set("archived", filters.archived ?? "");
     if (sort !== "-id") q.set("sort", sort);
+    if (page > 0) q.set("page", String(page));
     setQuery(q);
   };
 
@@ -358,6 +382,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   const compareBtn = h("a", { class: "button primary", href: "/compare" }, "Compare");
   const colPicker = h("details", { class: "dropdown" });
   const info = h("span", { class: "muted" });
+  const pager = h("span", { class: "pager" });
   const table = h("table", { class: "runs-table" });
   const error = h("div", { class: "error", hidden: true });
   // tag or delete the selected runs (views/runs-bulk.ts)
@@ -390,7 +415,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     error,
     bulk.el,
     h("div", { class: "table-wrap" }, table),
-    h("div", { class: "muted small footer-line" }, info),
+    h("div", { class: "muted small footer-line" }, info, pager),
   );
 
   const renderFacets = () => {
@@ -464,7 +489,9 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     const cols = [...baseCols(), ...metricCols.map(metricCol), ...tailCols(jobs, act)];
     const desc = sort.startsWith("-");
     const sortCol = cols.find((c) => c.id === sort.replace(/^-/, "")) ?? cols[0];
+    const byServer = serverOrder(sortCol.id, runs) !== null;
     const rows = [...runs].sort((a, b) => {
+      if (byServer) return 0; // the page came in this order (stable sort keeps it)
       const c = compareValues(sortCol.value(a), sortCol.value(b));
       const missing = (v: unknown) => v === undefined || v === null || v === "";
       // Missing values sort last in both directions.
@@ -491,12 +518,18 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
           "th",
           {
             class: `sortable${c.num ? " num" : ""}${sortCol.id === c.id ? (desc ? " desc" : " asc") : ""}`,
-            title: c.title ?? `sort by ${c.label}`,
+            title:
+              (c.title ?? `sort by ${c.label}`) +
+              (serverOrder(c.id, runs) === null ? " (sorts this page)" : ""),
             dataset: { col: c.id },
             onclick: () => {
               sort = sort === c.id ? `-${c.id}` : c.id;
-              syncUrl();
-              renderTable();
+              if (serverOrder(c.id, runs) === null) {
+                syncUrl();
+                return renderTable();
+              }
+              page = 0;
+              reload(false);
             },
           },
           c.label,
@@ -564,7 +597,9 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
             ),
       ),
     );
-    info.textContent = `${runs.length} of ${count} runs`;
+    const first = count ? page * PAGE_SIZE + 1 : 0;
+    info.textContent = `${first}–${page * PAGE_SIZE + runs.length} of ${count} runs`;
+    renderPager();
   };
 
   const hasFilters = () =>
@@ -584,17 +619,25 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     ctrl = new AbortController();
     try {
       // Jobs are optional: runs logged from outside have none, and an old server has no jobs API.
-      const [page, jobList] = await Promise.all([
-        api.listRuns(filters, 1000, ctrl.signal),
+      const sortId = sort.replace(/^-/, "");
+      const by = serverOrder(sortId, runs);
+      const order_by = by ? `${sort.startsWith("-") ? "-" : ""}${by}` : "-id";
+      const [got, jobList] = await Promise.all([
+        api.listRuns(filters, PAGE_SIZE, ctrl.signal, { offset: page * PAGE_SIZE, order_by }),
         api
           .listJobs({}, ctrl.signal)
           .catch((e: Error) =>
             e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] },
           ),
       ]);
-      runs = page.data;
+      runs = got.data;
       jobs = jobsByRun(jobList.data);
-      count = page.count;
+      count = got.count;
+      if (!runs.length && page > 0 && count > 0) {
+        page = Math.floor((count - 1) / PAGE_SIZE); // past the end (runs deleted): the last page
+        syncUrl();
+        return load();
+      }
       error.hidden = true;
       filterError.hidden = true;
       filterIn.classList.remove("invalid");
@@ -618,24 +661,40 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     renderTable();
     bulk.update(); // a selection kept from before names runs only now loaded
   };
-  const reload = () => {
+  /** Filters changed: back to the first page (a sort change passes false after setting it). */
+  const reload = (firstPage = true) => {
+    if (firstPage) page = 0;
     syncUrl();
     void load();
   };
 
-  if (hasFilters()) {
-    // Offer every task and method in the selects even when the first page is filtered.
-    api
-      .listRuns({}, 1000)
-      .then((p) => {
-        for (const r of p.data) {
-          if (r.task) facets.task.add(r.task);
-          if (r.method) facets.method.add(r.method);
-        }
-        renderFacets();
-      })
-      .catch(() => undefined);
-  }
+  const renderPager = () => {
+    const pages = Math.max(1, Math.ceil(count / PAGE_SIZE));
+    const go = (p: number) => () => {
+      page = Math.min(Math.max(p, 0), pages - 1);
+      reload(false);
+    };
+    mount(
+      pager,
+      pages > 1
+        ? [
+            h("button", { type: "button", name: "prev-page", class: "button", disabled: page === 0, onclick: go(page - 1) }, "‹ Prev"), // prettier-ignore
+            h("span", { class: "muted small" }, ` page ${page + 1} of ${pages} `),
+            h("button", { type: "button", name: "next-page", class: "button", disabled: page >= pages - 1, onclick: go(page + 1) }, "Next ›"), // prettier-ignore
+          ]
+        : null,
+    );
+  };
+
+  // Every task and method in the selects, whatever page or filter is shown (one small query).
+  api
+    .runFacets()
+    .then((f) => {
+      for (const t of f.task) facets.task.add(t);
+      for (const m of f.method) facets.method.add(m);
+      renderFacets();
+    })
+    .catch(() => undefined);
   updateCompare();
   void load();
   const refresh = throttle(() => void load(), 1500);

@@ -155,3 +155,27 @@ def test_archived_runs_are_hidden_until_asked_for(client: TestClient, make_run: 
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "archived"]
     client.patch(f"/api/runs/{old['id']}", json={"archived": False})
     assert ids(client) == sorted([kept["id"], old["id"]])
+
+
+def test_order_by_a_metric_or_a_param(client: TestClient, make_run: MakeRun) -> None:
+    a, b = make_run(config={"alpha": 0.1}), make_run(config={"alpha": 0.001})
+    for run, reward in ((a, 0.9), (b, 0.2)):
+        client.post(f"/api/runs/{run['id']}/metrics", json={"eval/reward": {"step": [1], "value": [reward]}})  # fmt: skip
+    order = lambda by: [
+        r["id"] for r in client.get("/api/runs", params={"order_by": by}).json()["data"]
+    ]  # noqa: E731
+    assert order("metrics.eval/reward") == [b["id"], a["id"]]
+    assert order("-metrics.eval/reward") == [a["id"], b["id"]]
+    assert order("params.alpha") == [b["id"], a["id"]]
+    r = client.get("/api/runs", params={"order_by": "colour.x"})
+    assert r.status_code == 422 and "metrics.KEY or params.KEY" in r.json()["detail"][0]["msg"]
+
+
+def test_facets_list_the_tasks_and_methods_runs_have(client: TestClient, make_run: MakeRun) -> None:
+    make_run(task="humanoid-stand", method="penalty")
+    make_run()
+    old = make_run(task="old-task")
+    client.patch(f"/api/runs/{old['id']}", json={"archived": True})
+    assert client.get("/api/runs/facets").json() == {
+        "task": ["cartpole-swingup", "humanoid-stand"], "method": ["constrained", "penalty"],
+    }  # fmt: skip
