@@ -161,9 +161,10 @@ def test_order_by_a_metric_or_a_param(client: TestClient, make_run: MakeRun) -> 
     a, b = make_run(config={"alpha": 0.1}), make_run(config={"alpha": 0.001})
     for run, reward in ((a, 0.9), (b, 0.2)):
         client.post(f"/api/runs/{run['id']}/metrics", json={"eval/reward": {"step": [1], "value": [reward]}})  # fmt: skip
-    order = lambda by: [
-        r["id"] for r in client.get("/api/runs", params={"order_by": by}).json()["data"]
-    ]  # noqa: E731
+
+    def order(by: str) -> list[int]:
+        return [r["id"] for r in client.get("/api/runs", params={"order_by": by}).json()["data"]]
+
     assert order("metrics.eval/reward") == [b["id"], a["id"]]
     assert order("-metrics.eval/reward") == [a["id"], b["id"]]
     assert order("params.alpha") == [b["id"], a["id"]]
