@@ -15,4 +15,6 @@ trap 'rm -f "$tmp"; rm -rf "$data"' EXIT
   "import json; from backend.main import create_app; print(json.dumps(create_app().openapi(), indent=1, sort_keys=True))") >"$tmp"
 mv "$tmp" "$here/openapi.json"
 chmod 644 "$here/openapi.json"
-(cd "$here" && npx --no-install openapi-typescript openapi.json -o src/api/schema.d.ts)
+# --default-non-nullable false: a request field with a default is optional to send (FastAPI marks
+# response fields that always come back as required in their own output schemas).
+(cd "$here" && npx --no-install openapi-typescript openapi.json --default-non-nullable false -o src/api/schema.d.ts)

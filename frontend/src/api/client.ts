@@ -1,11 +1,43 @@
 /**
- * The dashboard's only door to the backend: typed GET helpers over the REST API. Response
- * types come from the generated OpenAPI schema (schema.d.ts), so a changed backend model
- * shows up here as a type error at build time.
+ * The dashboard's only door to the backend, typed end to end from the generated OpenAPI schema
+ * (schema.d.ts): every path is a key of `paths`, its path parameters, query and JSON body are
+ * the schema's (`PathParams`, `QueryOf`, `BodyOf`), and so is what it returns. A changed backend
+ * route or model shows up here as a type error at build time.
  */
 
 import type { paths } from "./schema";
 import type { ConfigSchema, RunStatus, TaskSpec } from "./types";
+
+type Method = "get" | "post" | "patch" | "delete";
+type Op<P extends keyof paths, M extends Method> = NonNullable<paths[P][M]>;
+
+/** The JSON body a route takes (fields with a default are optional to send). */
+export type BodyOf<P extends keyof paths, M extends Method> =
+  Op<P, M> extends { requestBody?: { content: { "application/json": infer B } } } ? B : never;
+
+/** The query parameters a route takes. */
+export type QueryOf<P extends keyof paths, M extends Method = "get"> =
+  Op<P, M> extends { parameters: { query?: infer Q } } ? NonNullable<Q> : never;
+
+/** The path parameters of a route, e.g. `{ run_id: number }` for /api/runs/{run_id}. */
+export type PathParams<P extends keyof paths> =
+  Op<P, AnyMethod<P>> extends { parameters: { path?: infer T } } ? NonNullable<T> : never;
+type AnyMethod<P extends keyof paths> = {
+  [M in Method]: paths[P][M] extends undefined ? never : M;
+}[Method];
+
+/** A route's path with its parameters filled in: `pathOf("/api/runs/{run_id}", { run_id: 3 })`. */
+export function pathOf<P extends keyof paths>(
+  template: P,
+  ...params: [PathParams<P>] extends [never] ? [] : [PathParams<P>]
+): string {
+  const values = (params[0] ?? {}) as Record<string, string | number>;
+  return template.replace(/\{(\w+)(?::path)?\}/g, (_, name: string) => {
+    const v = values[name];
+    if (v === undefined) throw new Error(`${template}: no value for {${name}}`);
+    return String(v).split("/").map(encodeURIComponent).join("/");
+  });
+}
 
 type Json<P extends keyof paths> = paths[P] extends {
   get: { responses: { 200: { content: { "application/json": infer T } } } };
@@ -53,13 +85,23 @@ async function get<T>(url: string, signal?: AbortSignal): Promise<T> {
   return request<T>(url, { signal });
 }
 
-async function post<T>(url: string, body?: unknown): Promise<T> {
+/** A JSON body for `method` to `url` (its type checked by the caller's BodyOf). */
+async function send<T>(method: "POST" | "PATCH", url: string, body?: unknown): Promise<T> {
   return request<T>(url, {
-    method: "POST",
+    method,
     body: body === undefined ? undefined : JSON.stringify(body),
     headers: body === undefined ? {} : { "Content-Type": "application/json" },
   });
 }
+
+const post = <T>(url: string, body?: unknown) => send<T>("POST", url, body);
+
+/** What a PATCH route returns. */
+type Patched<P extends keyof paths> = paths[P] extends {
+  patch: { responses: { 200: { content: { "application/json": infer T } } } };
+}
+  ? T
+  : never;
 
 /** Fired on `window` when the server answers 401: the dashboard goes to its sign-in page. */
 export const SIGNED_OUT_EVENT = "anycost:signed-out";
@@ -112,8 +154,8 @@ export function queryFieldError(e: unknown, field: string): string | undefined {
   return hit?.msg;
 }
 
-export function runFilterQuery(f: RunFilters): Query {
-  const q: Query = {
+export function runFilterQuery(f: RunFilters): RunsQuery {
+  const q: RunsQuery = {
     q: f.q,
     status: f.status,
     task: f.task,
@@ -138,68 +180,96 @@ export const api = {
   health: () => get<Json<"/api/health">>("/api/health"),
   // -- the dashboard's sign-in (backend/api/routes/session.py): a cookie, not a stored token --
   session: () => get<Json<"/api/session">>("/api/session"),
-  signIn: (token: string) => post<void>("/api/session", { token }),
+  signIn: (token: string) =>
+    post<void>("/api/session", { token } satisfies BodyOf<"/api/session", "post">),
   signOut: () => request<void>("/api/session", { method: "DELETE" }),
   listRuns: (
     f: RunFilters = {},
     limit = 1000,
     signal?: AbortSignal,
-    page: { offset?: number; order_by?: string } = {},
+    page: Pick<QueryOf<"/api/runs">, "offset" | "order_by"> = {},
   ) =>
     get<Json<"/api/runs">>(
-      withQuery("/api/runs", { ...runFilterQuery(f), limit, ...page }),
+      withQuery("/api/runs", { ...runFilterQuery(f), limit, ...page } satisfies RunsQuery),
       signal,
     ),
   runFacets: (signal?: AbortSignal) => get<Json<"/api/runs/facets">>("/api/runs/facets", signal),
   runsCsvUrl: (f: RunFilters = {}) => withQuery("/api/runs.csv", runFilterQuery(f)),
   getRun: (id: number, signal?: AbortSignal) =>
-    get<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, signal),
-  updateRun: (
-    id: number,
-    body: { tags?: string[]; notes?: string; name?: string; archived?: boolean },
-  ) =>
-    request<Json<"/api/runs/{run_id}">>(`/api/runs/${id}`, {
-      method: "PATCH",
-      body: JSON.stringify(body),
-      headers: { "Content-Type": "application/json" },
-    }),
-  deleteRun: (id: number) => request<void>(`/api/runs/${id}`, { method: "DELETE" }),
+    get<Json<"/api/runs/{run_id}">>(pathOf("/api/runs/{run_id}", { run_id: id }), signal),
+  updateRun: (id: number, body: BodyOf<"/api/runs/{run_id}", "patch">) =>
+    send<Patched<"/api/runs/{run_id}">>(
+      "PATCH",
+      pathOf("/api/runs/{run_id}", { run_id: id }),
+      body,
+    ),
+  deleteRun: (id: number) =>
+    request<void>(pathOf("/api/runs/{run_id}", { run_id: id }), { method: "DELETE" }),
   metricKeys: (id: number) =>
-    get<Json<"/api/runs/{run_id}/metric-keys">>(`/api/runs/${id}/metric-keys`),
+    get<Json<"/api/runs/{run_id}/metric-keys">>(
+      pathOf("/api/runs/{run_id}/metric-keys", { run_id: id }),
+    ),
   runMetrics: (id: number, q: SeriesQuery = {}, signal?: AbortSignal) =>
-    get<Json<"/api/runs/{run_id}/metrics">>(withQuery(`/api/runs/${id}/metrics`, { ...q }), signal),
+    get<Json<"/api/runs/{run_id}/metrics">>(
+      withQuery(pathOf("/api/runs/{run_id}/metrics", { run_id: id }), {
+        ...q,
+      } satisfies Listed<QueryOf<"/api/runs/{run_id}/metrics">>),
+      signal,
+    ),
   metrics: (ids: readonly number[], q: SeriesQuery = {}, signal?: AbortSignal) =>
-    get<Json<"/api/metrics">>(withQuery("/api/metrics", { run_ids: ids, ...q }), signal),
-  artifacts: (id: number) => get<Json<"/api/runs/{run_id}/artifacts">>(`/api/runs/${id}/artifacts`),
+    get<Json<"/api/metrics">>(
+      withQuery("/api/metrics", { run_ids: ids, ...q } satisfies Listed<QueryOf<"/api/metrics">>),
+      signal,
+    ),
+  artifacts: (id: number) =>
+    get<Json<"/api/runs/{run_id}/artifacts">>(
+      pathOf("/api/runs/{run_id}/artifacts", { run_id: id }),
+    ),
   events: (id: number, kind?: string) =>
-    get<Json<"/api/runs/{run_id}/events">>(withQuery(`/api/runs/${id}/events`, { kind })),
+    get<Json<"/api/runs/{run_id}/events">>(
+      withQuery(pathOf("/api/runs/{run_id}/events", { run_id: id }), {
+        kind,
+      } satisfies QueryOf<"/api/runs/{run_id}/events">),
+    ),
   fileUrl: (id: number, path: string) =>
-    `/api/runs/${id}/files/${path.split("/").map(encodeURIComponent).join("/")}`,
+    pathOf("/api/runs/{run_id}/files/{path}", { run_id: id, path }),
   metricsCsvUrl: (id: number, keys?: readonly string[]) =>
-    withQuery(`/api/runs/${id}/metrics.csv`, { keys }),
+    withQuery(pathOf("/api/runs/{run_id}/metrics.csv", { run_id: id }), {
+      keys,
+    } satisfies Listed<QueryOf<"/api/runs/{run_id}/metrics.csv">>),
   tasks: () => get<{ data: TaskSpec[]; count: number }>("/api/tasks"),
 
   // -- jobs and sweeps (backend/api/routes/jobs.py, sweeps.py) -------------------------------
   jobSchema: () => get<ConfigSchema>("/api/jobs/schema"),
-  listJobs: (q: { state?: string; run_id?: number; limit?: number } = {}, signal?: AbortSignal) =>
+  listJobs: (q: QueryOf<"/api/jobs"> = {}, signal?: AbortSignal) =>
     get<Json<"/api/jobs">>(withQuery("/api/jobs", { limit: 1000, ...q }), signal),
-  getJob: (id: number) => get<Json<"/api/jobs/{job_id}">>(`/api/jobs/${id}`),
-  submitJob: (body: { config: Record<string, unknown>; name?: string; experiment?: string }) =>
+  getJob: (id: number) =>
+    get<Json<"/api/jobs/{job_id}">>(pathOf("/api/jobs/{job_id}", { job_id: id })),
+  submitJob: (body: BodyOf<"/api/jobs", "post">) =>
     post<Posted<"/api/jobs", 201>>("/api/jobs", body),
-  cancelJob: (id: number) => post<Posted<"/api/jobs/{job_id}/cancel">>(`/api/jobs/${id}/cancel`),
-  retryJob: (id: number) => post<Posted<"/api/jobs/{job_id}/retry">>(`/api/jobs/${id}/retry`),
+  cancelJob: (id: number) =>
+    post<Posted<"/api/jobs/{job_id}/cancel">>(pathOf("/api/jobs/{job_id}/cancel", { job_id: id })),
+  retryJob: (id: number) =>
+    post<Posted<"/api/jobs/{job_id}/retry">>(pathOf("/api/jobs/{job_id}/retry", { job_id: id })),
   jobLogs: (id: number, tail = 200) =>
-    get<Json<"/api/jobs/{job_id}/logs">>(withQuery(`/api/jobs/${id}/logs`, { tail })),
-  jobLogStreamUrl: (id: number, tail = 200) => withQuery(`/api/jobs/${id}/logs/stream`, { tail }),
+    get<Json<"/api/jobs/{job_id}/logs">>(
+      withQuery(pathOf("/api/jobs/{job_id}/logs", { job_id: id }), {
+        tail,
+      } satisfies QueryOf<"/api/jobs/{job_id}/logs">),
+    ),
+  jobLogStreamUrl: (id: number, tail = 200) =>
+    withQuery(pathOf("/api/jobs/{job_id}/logs/stream", { job_id: id }), {
+      tail,
+    } satisfies QueryOf<"/api/jobs/{job_id}/logs/stream">),
   presets: () => get<Json<"/api/sweeps/presets">>("/api/sweeps/presets"),
   createSweep: (body: SweepRequest) => post<Posted<"/api/sweeps", 201>>("/api/sweeps", body),
 };
 
+/** A query whose list parameters the client sends joined by commas (`run_ids=1,2,3`). */
+type Listed<Q> = { [K in keyof Q]: Q[K] | readonly (string | number)[] };
+
+/** GET /api/runs's query: the schema's, plus the `param.<name>=<value>` filters. */
+type RunsQuery = Listed<QueryOf<"/api/runs">> & { [k: `param.${string}`]: string };
+
 /** POST /api/sweeps: a preset (with `seeds`) or a base config × a grid. */
-export interface SweepRequest {
-  preset?: string;
-  base?: Record<string, unknown>;
-  grid?: Record<string, unknown[]>;
-  seeds?: number;
-  name?: string;
-}
+export type SweepRequest = BodyOf<"/api/sweeps", "post">;

@@ -901,7 +901,7 @@ export interface components {
              * @description empty or omitted: file
              * @default file
              */
-            kind: string;
+            kind?: string;
             /**
              * Metadata
              * @description a JSON object
@@ -1019,14 +1019,14 @@ export interface components {
              * Experiment
              * @default default
              */
-            experiment: string;
+            experiment?: string;
             /** Name */
             name?: string | null;
             /**
              * Priority
              * @default 0
              */
-            priority: number;
+            priority?: number;
             /** Tags */
             tags?: string[];
         };
@@ -1214,7 +1214,7 @@ export interface components {
              * Experiment
              * @default default
              */
-            experiment: string;
+            experiment?: string;
             /** Method */
             method?: string | null;
             /** Name */
@@ -1228,7 +1228,7 @@ export interface components {
              * @default queued
              * @enum {string}
              */
-            status: "queued" | "running" | "succeeded" | "failed" | "cancelled" | "killed";
+            status?: "queued" | "running" | "succeeded" | "failed" | "cancelled" | "killed";
             /** Tags */
             tags?: string[];
             /** Task */
@@ -1420,12 +1420,12 @@ export interface components {
              * Priority
              * @default 0
              */
-            priority: number;
+            priority?: number;
             /**
              * Seeds
              * @default 4
              */
-            seeds: number;
+            seeds?: number;
         };
         /** SweepJob */
         SweepJob: {
@@ -1501,7 +1501,7 @@ export interface components {
              * @default live
              * @enum {string}
              */
-            mode: "replay" | "live";
+            mode?: "replay" | "live";
             /** Rollout */
             rollout?: string | null;
             /** Run Id */
