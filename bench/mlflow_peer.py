@@ -87,6 +87,16 @@ def start(workdir: Path, port: int, log) -> MlflowServer:
     return MlflowServer(url, proc, startup)
 
 
+def start_on(db: Path, workdir: Path, port: int, log) -> MlflowServer:
+    """`mlflow server` over an existing SQLite store `db` (filled beforehand)."""
+    t0 = time.monotonic()
+    proc = _spawn(db, workdir, port)
+    url = f"http://127.0.0.1:{port}"
+    wait_healthy(f"{url}/health", proc, workdir / "mlflow-server.log", timeout=180)
+    log(f"mlflow server up in {time.monotonic() - t0:.1f} s at {url}")
+    return MlflowServer(url, proc, time.monotonic() - t0)
+
+
 def _spawn(db: Path, workdir: Path, port: int) -> subprocess.Popen:
     cmd = [
         str(VENV / "bin" / "mlflow"),
