@@ -4,6 +4,7 @@ full metric histories; a second import skips them."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -40,6 +41,15 @@ def write_mlflow_store(uri: str) -> dict[str, str]:
     return ids
 
 
+@pytest.fixture(scope="session")
+def empty_mlflow_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An MLflow SQLite store with its schema made (MLflow runs ~40 migrations on a new file,
+    seconds each test would otherwise pay), copied by every test that writes one."""
+    db = tmp_path_factory.mktemp("mlflow") / "empty.db"
+    mlflow.tracking.MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
+    return db
+
+
 @pytest.fixture(autouse=True)
 def old_file_stores_allowed(monkeypatch: pytest.MonkeyPatch) -> None:
     """MLflow 3 writes a `mlruns` directory only when asked (the importer reads one unasked)."""
@@ -48,8 +58,10 @@ def old_file_stores_allowed(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.parametrize("kind", ["sqlite", "mlruns"])
 def test_import_keeps_params_tags_statuses_and_histories(
-    kind: str, store: Store, tmp_path: Path
+    kind: str, store: Store, tmp_path: Path, empty_mlflow_db: Path
 ) -> None:
+    if kind == "sqlite":
+        shutil.copyfile(empty_mlflow_db, tmp_path / "mlflow.db")
     uri = (f"sqlite:///{tmp_path / 'mlflow.db'}" if kind == "sqlite"
            else (tmp_path / "mlruns").as_uri())  # fmt: skip
     source = write_mlflow_store(uri)
