@@ -51,6 +51,22 @@ export function chartControls(
   metricKeys?: readonly string[],
 ): HTMLElement {
   const out = h("output", { class: "mono" }, st.smooth.toFixed(2));
+  const logBox = (name: string, label: string, field: "logX" | "logY") =>
+    h(
+      "label",
+      { class: "check" },
+      h("input", {
+        type: "checkbox",
+        name,
+        checked: st[field],
+        onchange: (e: Event) => {
+          st[field] = (e.target as HTMLInputElement).checked;
+          writeChartState(st);
+          changed("log");
+        },
+      }),
+      label,
+    );
   return h(
     "div",
     { class: "controls" },
@@ -111,36 +127,8 @@ export function chartControls(
       }),
       out,
     ),
-    h(
-      "label",
-      { class: "check" },
-      h("input", {
-        type: "checkbox",
-        name: "log",
-        checked: st.logY,
-        onchange: (e: Event) => {
-          st.logY = (e.target as HTMLInputElement).checked;
-          writeChartState(st);
-          changed("log");
-        },
-      }),
-      "log y",
-    ),
-    h(
-      "label",
-      { class: "check" },
-      h("input", {
-        type: "checkbox",
-        name: "logx",
-        checked: st.logX,
-        onchange: (e: Event) => {
-          st.logX = (e.target as HTMLInputElement).checked;
-          writeChartState(st);
-          changed("log");
-        },
-      }),
-      "log x",
-    ),
+    logBox("log", "log y", "logY"),
+    logBox("logx", "log x", "logX"),
     h("span", { class: "muted small" }, "drag to zoom · double-click to reset"),
   );
 }
