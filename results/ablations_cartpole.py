@@ -140,10 +140,21 @@ READINGS: list[str] = [
     "0.997 at 60k, 0.88 at 100k, mean KL 0.074 above ε_μ = 5e-2). With ε_μ back at Table IV's "
     "1e-2 the run learned on to the end: policy-mean reward 0.865 / 0.999 (full / last half) "
     "at 100k, its best evaluation the last, sampled penalty 1.26 / 0.25 N, σ upright 0.033, the "
-    "M-step's mean KL at most 0.018 (the table's max KL_μ column; 0.074 in the 5e-2 run). The "
-    "preset now takes ε_μ = 1e-2; Table I at 100k on it confirms with 2 seeds. A replay of 50k transitions "
+    "M-step's mean KL at most 0.018 (the table's max KL_μ column; 0.074 in the 5e-2 run). A replay of 50k transitions "
     "(scheduled+replay50k, ε_μ 5e-2) did not stop the swings (0.63 at 60k, 0.57 at 80k, 0.79 at "
     "100k; max KL 0.072): the stale swing-up data is not what shakes the learned balance.",
+    "Confirmed with 2 seeds it is not a win: Table I at 100k with ε_μ 1e-2 in the preset "
+    "(results/table1_cartpole_100k_eps_mean_1e-2.md) reproduced seed 0 to the digit and had seed "
+    "1 peak at 50k (policy mean 0.832 full, 0.949 last half) and fall to 0.749 / 0.855 at 100k "
+    "with the mean KL inside its bound (≤ 0.017 over the last 10k updates). Constrained, mean of "
+    "the seeds, sampled: 0.806 / 1.537 N full, 0.924 / 0.609 N last half, against 0.814 / 1.537 "
+    "and 0.939 / 0.562 with 5e-2 (results/table1_cartpole_100k_scheduled_cov.md). So the "
+    "collapse is not the mean's trust region. What both collapses share is the critic reading "
+    "high in upright states as the reward falls: seed 1's Q_r bias there went from −1.4 at 50k "
+    "to +3.0 … +4.2 at 70k–100k (diag/q_r_bias_balance), i.e. λ' sees the bound V̄_r = 90 met "
+    "(λ' at its upper clamp in 0 % of the meeting states) while the rollouts earn ≈ 86. The "
+    "preset keeps 5e-2; the next candidate is an unbiased margin (e.g. the smaller of two "
+    "critics' Q_r in the λ' loss).",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
