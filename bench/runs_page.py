@@ -19,7 +19,9 @@ is --peer-runs, smaller by default: MLflow's client logs a run in tens of millis
 
     uv run python bench/runs_page.py [--runs 10000] [--peer-runs 1000] [--no-peer]
 
-Last line: one JSON object with the figures above and the ratio of the first screens. Targets
+Last line: one JSON object with the figures above and the ratios (MLflow / anycost) of the first
+screens and of the metric filter, which both can say (MLflow pages its table by 100 as well: its
+search counts as done when its first row is the newest matching run). Targets
 (issue 17): first screen ≤ 1000 ms and filter ≤ 300 ms at 10,000 runs.
 """
 
@@ -178,7 +180,7 @@ print(exp, time.monotonic() - t0)
 """
 
 
-def measure_mlflow(browser, work: Path, runs: int, matches: int) -> dict:
+def measure_mlflow(browser, work: Path, runs: int, first_match: str) -> dict:
     mlflow_peer.ensure_installed(log)
     db = work / "mlflow.db"
     log(f"filling MLflow's store with {runs} runs (its own client, SQLite) ...")
@@ -203,7 +205,13 @@ def measure_mlflow(browser, work: Path, runs: int, matches: int) -> dict:
             search.fill(MLFLOW_FILTER)
             t0 = page.evaluate("performance.now()")
             search.press("Enter")
-            page.get_by_text(f"{matches} matching runs").wait_for(timeout=120_000)
+            # MLflow pages its table by 100 too ("100 matching runs", Load more): the search is
+            # done when its first row is the newest matching run
+            page.wait_for_function(
+                '[...document.querySelectorAll(\'.ag-row[row-index="0"] a[href*="/runs/"]\')]'
+                f".some(a => a.textContent === {first_match!r})",
+                timeout=120_000,
+            )
             filt.append(page.evaluate("performance.now()") - t0)
             page.close()
             page = browser.new_page(viewport={"width": 1400, "height": 900})
@@ -253,11 +261,15 @@ def main() -> int:
             log(f"anycost: {result}")
             if not a.no_peer:
                 # the peer's store holds runs 0 … peer_runs−1 of the same workload
-                peer_matches = sum(run_fields(i)[1]["eval/reward"] > 0.5
-                                   for i in range(a.peer_runs))  # fmt: skip
-                result.update(measure_mlflow(browser, work / "mlflow", a.peer_runs, peer_matches))
+                newest = max(i for i in range(a.peer_runs) if run_fields(i)[1]["eval/reward"] > 0.5)
+                result.update(
+                    measure_mlflow(browser, work / "mlflow", a.peer_runs, f"run-{newest:05d}")
+                )
                 result["first_screen_ratio_mlflow_over_anycost"] = round(
                     result["mlflow_first_screen_ms"] / result["first_screen_ms"], 2
+                )
+                result["filter_ratio_mlflow_over_anycost"] = round(
+                    result["mlflow_filter_metric_ms"] / result["filter_metric_ms"], 2
                 )
             browser.close()
     print(json.dumps(result))
