@@ -662,3 +662,23 @@ def test_runs_are_paged_and_sorted_by_the_server(page, dashboard: Dashboard) -> 
     finally:
         for run_id in made:
             api.delete(f"/api/runs/{run_id}")
+
+
+def test_compare_view_presets_draw_fig4(page, dashboard: Dashboard) -> None:
+    ids = [r.id for r in dashboard.runs if r.task == "cheetah-velocity"]
+    page.goto(f"{dashboard.url}/compare?ids={','.join(map(str, ids))}&group=")
+    page.locator("select[name=view]").wait_for()
+    page.select_option("select[name=view]", "fig4b")  # the reward–penalty trajectory
+    page.wait_for_url("**xkey=eval%2Fsampled%2Fpenalty_settled**")
+    assert "keys=eval%2Fsampled%2Fvelocity" in page.url
+    page.wait_for_function(
+        '() => { const el = document.querySelector(\'.chart-card[data-key="eval/sampled/velocity"] '
+        ".chart-el'); return el && el.uplot && el.uplot.series[0].label === "
+        "'eval/sampled/penalty_settled'; }"
+    )
+    page.select_option("select[name=view]", "fig4a")  # back to env steps
+    page.wait_for_function("() => !location.search.includes('xkey=')")
+    page.wait_for_function(
+        '() => { const el = document.querySelector(\'.chart-card[data-key="eval/sampled/velocity"] '
+        ".chart-el'); return el && el.uplot && el.uplot.series[0].label === 'step'; }"
+    )

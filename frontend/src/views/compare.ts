@@ -34,10 +34,28 @@ import {
   varyingParams,
 } from "../lib/runs";
 import { setQuery, type RouteContext } from "../router";
-import { chartControls, readChartState } from "../ui/controls";
+import { chartControls, readChartState, writeChartState } from "../ui/controls";
 import { h, mount, throttle } from "../ui/dom";
 import { getSelection } from "../ui/selection";
 import uPlot from "uplot";
+
+/**
+ * Views a user picks by name: the charts of the paper's Fig. 4 (constrained-global against
+ * constrained on one fixed target), each its metric keys and x axis.
+ */
+export const VIEW_PRESETS: Record<string, { label: string; keys: string[]; xMetric: string | null }> = {
+  "fig4a": { label: "Fig. 4a: velocity over training", keys: ["eval/sampled/velocity"], xMetric: null },
+  "fig4b": {
+    label: "Fig. 4b: reward against penalty",
+    keys: ["eval/sampled/velocity"],
+    xMetric: "eval/sampled/penalty_settled",
+  },
+  "fig4c": {
+    label: "Fig. 4c: λ (global) against λ(s) mean ± std",
+    keys: ["lagrange/lambda_mean", "lagrange/lambda_std"],
+    xMetric: null,
+  },
+}; // prettier-ignore
 
 /** Up to this many groups (curves) per chart, each is drawn over its faint unsmoothed curve. */
 const RAW_CURVES_MAX_GROUPS = 10;
@@ -234,6 +252,25 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
         ),
       ),
       keyInput,
+      h(
+        "select",
+        {
+          name: "view",
+          "aria-label": "view preset",
+          title: "a named set of charts (the paper's figures)",
+          onchange: (e: Event) => {
+            const v = VIEW_PRESETS[(e.target as HTMLSelectElement).value];
+            if (!v) return;
+            keys = [...v.keys];
+            st.xMetric = v.xMetric;
+            writeChartState(st);
+            syncUrl();
+            void loadSeries();
+          },
+        },
+        h("option", { value: "" }, "views…"),
+        Object.entries(VIEW_PRESETS).map(([k, v]) => h("option", { value: k }, v.label)),
+      ),
       h(
         "datalist",
         { id: "compare-keys" },
