@@ -1,0 +1,106 @@
+"""results/table1_cartpole.py and table2_cheetah.py without training: which runs they plan, their
+errors, and how Table II's cells are made from runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from support.patience import patient
+
+RESULTS = Path(__file__).resolve().parents[2] / "results"
+sys.path.insert(0, str(RESULTS))
+
+import table1_cartpole  # noqa: E402
+
+
+def test_methods_plans_only_those_columns_with_the_paper_bound():
+    specs = table1_cartpole.specs(5000, 2, 1000, 1, methods=("constrained", "unconstrained"))
+    assert [s.key for s in specs] == [
+        "constrained/seed0", "unconstrained/seed0", "constrained/seed1", "unconstrained/seed1",
+    ]  # fmt: skip
+    bound = {s.key: s.args[s.args.index("--bound") + 1] for s in specs if "--bound" in s.args}
+    assert bound == {"constrained/seed0": "0.9", "constrained/seed1": "0.9"}
+    assert len(table1_cartpole.specs(5000, 1, 1000, 1)) == 3  # all three by default
+
+
+def test_bad_out_name_and_method_are_one_line_errors(tmp_path):
+    script = str(RESULTS / "table1_cartpole.py")
+    for args, needle in (
+        (["--out", "../escape"], "--out"),
+        (["--methods", "sac"], "--methods"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, script, *args, "--data-dir", str(tmp_path), "--report"],
+            capture_output=True, text=True, timeout=patient(60),
+        )  # fmt: skip
+        assert proc.returncode == 2
+        assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_paper_column_is_table_one_from_the_shared_file():
+    # results/paper.json is the dashboard's copy too; these are Table I's cartpole rows
+    assert table1_cartpole.PAPER == {
+        "constrained": {"full": (0.891, 0.302), "last_half": (0.998, 0.013)},
+        "unconstrained": {"full": (0.885, 1.918), "last_half": (1.000, 1.459)},
+        "original": {"full": (0.895, 0.733), "last_half": (0.998, 0.074)},
+    }
+
+
+def test_table2_plans_every_cell_and_the_unbounded_row():
+    import table2_cheetah
+    from runs import spec_job
+
+    specs = table2_cheetah.specs([0.5, 3.0], [1e-3, 1e-2], 5000, 1, 1000)
+    assert [s.key for s in specs] == [
+        "constrained@0.5/seed0", "α=0.001@0.5/seed0", "α=0.01@0.5/seed0",
+        "constrained@3/seed0", "α=0.001@3/seed0", "α=0.01@3/seed0",
+        "α=0.001@∞/seed0", "α=0.01@∞/seed0",
+    ]  # fmt: skip
+    jobs = {s.key: spec_job(s)[0] for s in specs}
+    assert jobs["constrained@3/seed0"]["target"] == 3.0
+    assert (jobs["α=0.01@0.5/seed0"]["method"], jobs["α=0.01@0.5/seed0"]["alpha"]) == (
+        "clipped-penalty", 0.01,
+    )  # fmt: skip
+    assert jobs["α=0.001@∞/seed0"]["method"] == "fixed-penalty"
+    assert "target" not in jobs["α=0.001@∞/seed0"]  # the unbounded row: raw velocity
+    assert all(j["cost_scale"] == 300.0 for j in jobs.values())
+
+
+def test_table2_bad_targets_are_one_line_errors(tmp_path):
+    script = str(RESULTS / "table2_cheetah.py")
+    proc = subprocess.run(
+        [sys.executable, script, "--targets", "0", "--data-dir", str(tmp_path), "--report"],
+        capture_output=True, text=True, timeout=patient(60),
+    )  # fmt: skip
+    assert proc.returncode == 2 and "--targets" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_table2_cells_average_seeds_and_mark_the_alpha_closest_to_its_target():
+    from types import SimpleNamespace
+
+    import table2_cheetah
+
+    specs = table2_cheetah.specs([1.0], [1e-3, 1e-2], 5000, 2, 1000)
+    overshoot = {"constrained": 0.05, "α=0.001": 0.3, "α=0.01": -0.1}  # per column, seed 0
+    ids = {s.key: i for i, s in enumerate(specs)}
+
+    def summary(run_id: int) -> dict:
+        spec = specs[run_id]
+        seed, col = spec.meta["seed"], spec.meta["column"]
+        v = overshoot.get(col, 2.0) + 0.1 * seed  # seed 1 a little faster
+        return {f"eval/{p}/{k}": {"latest": x, "step": 5000} for p in ("sampled", "mean")
+                for k, x in (("overshoot", v), ("velocity", v), ("penalty_settled", 100.0 + seed))}  # fmt: skip
+
+    store = SimpleNamespace(metric_summary=summary,
+                            get_run=lambda i: SimpleNamespace(status="succeeded"))  # fmt: skip
+    book = SimpleNamespace(runs=lambda todo: ids, store=store)
+    res = table2_cheetah.report(book, specs, "cmd", 1.0)
+    row = res["rows"]["1"]
+    assert row["constrained"]["sampled"] == [pytest.approx(0.10), pytest.approx(100.5)]
+    assert row["constrained"]["seeds"] == 2
+    assert row["α=0.01"].get("best") and not row["α=0.001"].get("best")  # |−0.05| < |0.35|
+    assert "best" not in res["rows"]["∞"]["α=0.001"]  # velocities: nothing to be closest to
+    assert "**-0.05 / 100** (2×, 5k)" in table2_cheetah.markdown(res, 5000)
