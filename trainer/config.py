@@ -8,6 +8,7 @@ are listed in ``CPU_DEPARTURES`` and named in the field docstrings.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -172,6 +173,9 @@ class TrainConfig(BaseModel):
     """cut evaluation episodes after this many steps (None: the full episode; tests use less)"""
     eval_grid: int = Field(5, gt=0, le=100)
     """conditional runs: number of targets evaluated across target_range"""
+    eval_extra_targets: tuple[float, ...] = Field((), max_length=20)
+    """conditional runs: targets evaluated besides the grid, e.g. one outside target_range
+    (Table III); logged per target (eval/…/z=…/…), left out of the averaged eval/… keys"""
     checkpoint_every: int = Field(20_000, gt=0, le=MAX_STEPS)
     """env steps between checkpoints (also on SIGTERM/SIGINT and at the end)"""
     system_metrics: bool = True
@@ -354,6 +358,14 @@ class TrainConfig(BaseModel):
             # for a velocity task the bound is the target speed; default: the task's
             self.target = self.bound if self.bound is not None else spec.default_bound
         lo, hi = spec.reward_range
+        if self.eval_extra_targets and self.target_range is None:
+            raise ValueError("eval_extra_targets: only a conditional run (--target-range) has "
+                             "targets to evaluate")  # fmt: skip
+        for z in self.eval_extra_targets:
+            if not (math.isfinite(z) and lo <= z <= hi):
+                raise ValueError(
+                    f"eval_extra_targets: {z} lies outside the reward range [{lo}, {hi}]"
+                )
         if self.target_range is not None:
             z_lo, z_hi = self.target_range
             if not lo <= z_lo < z_hi <= hi:

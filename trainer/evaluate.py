@@ -96,6 +96,12 @@ def eval_targets(cfg: TrainConfig) -> list[float | None]:
     return [float(z) for z in np.linspace(lo, hi, cfg.eval_grid)]
 
 
+def extra_targets(cfg: TrainConfig) -> list[float]:
+    """Targets evaluated besides the grid (outside the range, say), not part of the averages."""
+    grid = eval_targets(cfg)
+    return [float(z) for z in cfg.eval_extra_targets if z not in grid]
+
+
 def evaluate(
     env: TaskEnv,
     policy: ActingPolicy,
@@ -110,9 +116,10 @@ def evaluate(
     """
     metrics: dict[str, float] = {}
     targets = eval_targets(cfg)
+    extras = extra_targets(cfg)
     for proto, sample in PROTOCOLS.items():
         per_target = []
-        for z in targets:
+        for z in [*targets, *extras]:
             runs = []
             for _ in range(cfg.eval_episodes):
                 scored = probe if sample else None
@@ -121,7 +128,8 @@ def evaluate(
                 )
                 observer = None  # only the first episode is recorded
             avg = _average(runs)
-            per_target.append(avg)
+            if z not in extras:
+                per_target.append(avg)
             if z is not None:
                 metrics.update({f"eval/{proto}/z={z:g}/{k}": v for k, v in avg.items()})
         metrics.update({f"eval/{proto}/{k}": v for k, v in _average(per_target).items()})

@@ -70,3 +70,46 @@ def test_a_task_without_a_velocity_has_no_velocity_cells() -> None:
     actions = np.zeros((20, env.action_size))
     scored = run_episode(env, FixedActions(actions), sample=True, max_steps=20)
     assert {"velocity", "overshoot", "penalty_settled"}.isdisjoint(scored)
+
+
+class StandStill:
+    """Zero torque every step: each target's overshoot is then minus the target plus the same
+    drift, so the grid's average and an extra target's cell can be told apart."""
+
+    def act(self, obs: np.ndarray, goal: np.ndarray, sample: bool = True):
+        return np.zeros(6), 0.0
+
+    def to_env(self, action: np.ndarray) -> np.ndarray:
+        return action
+
+
+def test_extra_targets_are_scored_on_their_own_and_left_out_of_the_average() -> None:
+    from trainer.config import TrainConfig
+    from trainer.evaluate import evaluate
+
+    cfg = TrainConfig(task="cheetah-velocity", method="constrained", target_range=(0.0, 1.0),
+                      eval_grid=3, eval_extra_targets=(2.5,), eval_episodes=1,
+                      eval_max_steps=30)  # fmt: skip
+    env = make_env("cheetah-velocity", seed=0, target_range=cfg.target_range)
+    m = evaluate(env, StandStill(), cfg)
+    grid = [m[f"eval/sampled/z={z:g}/overshoot"] for z in (0.0, 0.5, 1.0)]
+    assert m["eval/sampled/z=2.5/overshoot"] == pytest.approx(
+        m["eval/sampled/z=2.5/velocity"] - 2.5
+    )
+    assert m["eval/sampled/overshoot"] == pytest.approx(np.mean(grid))  # the grid's only
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"target": 1.0, "eval_extra_targets": (2.0,)}, "only a conditional run"),
+        ({"target_range": (0.0, 1.0), "eval_extra_targets": (99.0,)}, "outside the reward range"),
+    ],
+)
+def test_extra_targets_need_a_conditional_run_and_a_reachable_value(fields, message) -> None:
+    from pydantic import ValidationError
+
+    from trainer.config import TrainConfig
+
+    with pytest.raises(ValidationError, match=message):
+        TrainConfig(task="cheetah-velocity", method="constrained", **fields)
