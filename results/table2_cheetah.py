@@ -96,6 +96,13 @@ def report(book: RunBook, todo: list[RunSpec], command: str, wall_s: float) -> d
             status = book.store.get_run(run_id).status
             cell["runs"].append({"run": spec.key, "run_id": run_id, "status": status,
                                  **cell_values(book, run_id, row == UNBOUNDED)})  # fmt: skip
+    summarise(rows)
+    return {"command": command, "wall_s": round(wall_s), "rows": rows}
+
+
+def summarise(rows: dict[str, dict[str, dict]]) -> None:
+    """Each cell's mean over its runs (seeds), and each bounded row's best α (smallest
+    |overshoot| with sampled actions, as the dashboard's Tables view marks it)."""
     for row, cols in rows.items():
         for cell in cols.values():
             for p in PROTOCOLS:
@@ -107,19 +114,20 @@ def report(book: RunBook, todo: list[RunSpec], command: str, wall_s: float) -> d
         best = min(alpha_cols, key=lambda c: abs(cols[c]["sampled"][0]), default=None)
         if row != UNBOUNDED and best is not None:
             cols[best]["best"] = True
-    return {"command": command, "wall_s": round(wall_s), "rows": rows}
 
 
-def markdown(res: dict, steps: int) -> str:
+TITLE = "# Table II, cheetah-velocity at fixed targets (measured here)"
+ABOUT = ("Cells: overshoot v − target (m/s) / power (W), first 100 ms left out; the ∞ row: "
+         "velocity (m/s) / power. Best α per row (smallest |overshoot|) in bold.")  # fmt: skip
+
+
+def markdown(res: dict, steps: int, title: str = TITLE, about: str = ABOUT) -> str:
     cols = sorted(
         {c for r in res["rows"].values() for c in r}, key=lambda c: (c != "constrained", c)
     )
-    lines = ["# Table II, cheetah-velocity at fixed targets (measured here)", "",
-             f"Command: `{res['command']}`", "",
+    lines = [title, "", f"Command: `{res['command']}`", "",
              f"Runs of {steps} env steps planned; each cell says the steps its runs reached and "
-             "their seeds. Cells: overshoot v − target (m/s) / power (W), first 100 ms left out; "
-             f"the ∞ row: velocity (m/s) / power. Best α per row (smallest |overshoot|) in bold.",
-             ""]  # fmt: skip
+             f"their seeds. {about}", ""]  # fmt: skip
     for p in PROTOCOLS:
         lines += [f"## {'sampled actions (the paper protocol)' if p == 'sampled' else 'policy mean'}", "",
                   "| target | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]  # fmt: skip

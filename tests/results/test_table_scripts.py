@@ -104,3 +104,35 @@ def test_table2_cells_average_seeds_and_mark_the_alpha_closest_to_its_target():
     assert row["α=0.01"].get("best") and not row["α=0.001"].get("best")  # |−0.05| < |0.35|
     assert "best" not in res["rows"]["∞"]["α=0.001"]  # velocities: nothing to be closest to
     assert "**-0.05 / 100** (2×, 5k)" in table2_cheetah.markdown(res, 5000)
+
+
+def test_table3_trains_one_conditional_policy_per_column_scored_at_every_row():
+    from types import SimpleNamespace
+
+    import table3_cheetah
+    from runs import spec_job
+
+    specs = table3_cheetah.specs(0.5, 3.0, 6, 3.5, [1e-3], 5000, 1, 1000)
+    assert [s.key for s in specs] == ["constrained/seed0", "α=0.001/seed0"]
+    job = spec_job(specs[1])[0]
+    assert tuple(job["target_range"]) == (0.5, 3.0)
+    assert tuple(job["eval_extra_targets"]) == (3.5,) and job["eval_grid"] == 6
+    assert (job["method"], job["alpha"]) == ("clipped-penalty", 0.001)
+    targets = table3_cheetah.row_targets(0.5, 3.0, 6, 3.5)
+    assert targets == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5]
+
+    def summary(run_id: int) -> dict:  # run 0 overshoots by 0.1, run 1 by 0.3 + z / 10
+        return {f"eval/{p}/z={z:g}/{k}": {"latest": v, "step": 5000}
+                for z in targets for p in ("sampled", "mean")
+                for k, v in (("overshoot", 0.1 if run_id == 0 else 0.3 + z / 10),
+                             ("penalty_settled", 50.0 * (run_id + 1)))}  # fmt: skip
+
+    store = SimpleNamespace(metric_summary=summary,
+                            get_run=lambda i: SimpleNamespace(status="succeeded"))  # fmt: skip
+    book = SimpleNamespace(runs=lambda todo: {s.key: i for i, s in enumerate(specs)}, store=store)
+    res = table3_cheetah.report(book, specs, targets, "cmd", 1.0)
+    assert set(res["rows"]) == {"0.5", "1", "1.5", "2", "2.5", "3", "3.5"}
+    assert res["rows"]["3.5"]["α=0.001"]["sampled"] == [pytest.approx(0.65), 100.0]
+    assert res["rows"]["1"]["constrained"]["mean"] == [pytest.approx(0.1), 50.0]
+    text = table3_cheetah.markdown(res, 5000, table3_cheetah.TITLE, table3_cheetah.ABOUT)
+    assert "| 3.5 | +0.10 / 50 (1×, 5k) | **+0.65 / 100** (1×, 5k) |" in text
