@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 import statistics
 import sys
@@ -80,8 +81,10 @@ def cell_values(book: RunBook, run_id: int, unbounded: bool) -> dict:
     return out
 
 
-def _mean(values: list[float | None]) -> float | None:
-    got = [v for v in values if v is not None]
+def _mean(values: list[float | str | None]) -> float | None:
+    """The mean of the finite values; a diverged run's "nan" / "inf" (how the store sends a
+    non-finite latest value) counts as missing."""
+    got = [v for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
     return statistics.fmean(got) if got else None
 
 
@@ -138,7 +141,8 @@ def markdown(res: dict, steps: int, title: str = TITLE, about: str = ABOUT) -> s
                 if not cell or cell[p][0] is None:
                     cells.append("–")
                     continue
-                text = f"{cell[p][0]:+.2f} / {cell[p][1]:.0f}"
+                power = "–" if cell[p][1] is None else f"{cell[p][1]:.0f}"
+                text = f"{cell[p][0]:+.2f} / {power}"
                 text = f"**{text}**" if cell.get("best") and p == "sampled" else text
                 cells.append(f"{text} ({cell['seeds']}×, {cell['min_steps'] // 1000}k)")
             lines.append(f"| {row} | " + " | ".join(cells) + " |")

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import ColumnElement, and_, exists, func, not_, or_, select
+from sqlalchemy import ColumnElement, and_, exists, false, func, not_, or_, select
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.sql.expression import cast
 
@@ -289,7 +289,8 @@ def _time(c: Compare) -> datetime:
             f"not {c.value!r}",
             c.value_column,
         ) from None
-    return t if t.tzinfo else t.replace(tzinfo=UTC)
+    # in UTC: SQLite stores the wall clock of the value as given, dropping its offset
+    return t.astimezone(UTC) if t.tzinfo else t.replace(tzinfo=UTC)
 
 
 def _column(c: Compare) -> ColumnElement[bool]:
@@ -298,6 +299,8 @@ def _column(c: Compare) -> ColumnElement[bool]:
         if c.op in ("~", "!~"):
             raise InvalidFilter(f"{name} is a number: {c.op} compares text", c.column)
         v = _need_number(c, name)
+        if abs(v) >= 2**63:
+            raise InvalidFilter(f"{name} {c.op} needs a number below 2^63", c.value_column)
         return _ordered(getattr(R, name), c.op, int(v) if v.is_integer() else v)
     if name in TIME_COLUMNS:
         if c.op in ("~", "!~"):
@@ -369,7 +372,8 @@ def to_sql(node: Node, dialect: str) -> ColumnElement[bool]:
         parts = [to_sql(p, dialect) for p in node.parts]
         return and_(*parts) if node.op == "and" else or_(*parts)
     if isinstance(node, Not):
-        return not_(to_sql(node.inner, dialect))
+        # two-valued: `not task = x` keeps the runs without a task (SQL's NOT NULL is NULL)
+        return not_(func.coalesce(to_sql(node.inner, dialect), false()))
     if isinstance(node, Has):
         return _has(node.field, dialect)
     kind = node.field.kind

@@ -57,6 +57,8 @@ def import_command(args: argparse.Namespace) -> int:
             report = import_mlflow(args.tracking_uri, tracker, args.experiments)
     except (FileNotFoundError, EventFileError, LookupError, MlflowMissing) as e:
         raise CliError(str(e)) from None
+    except OSError as e:  # a directory or file that cannot be read
+        raise CliError(f"{e.filename or args.source}: {e.strerror or e}") from None
     except SinkUnavailable as e:
         raise CliError(f"{redact_uri(to)}: {e}", code=1) from None
     except StorageError as e:

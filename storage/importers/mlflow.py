@@ -16,13 +16,16 @@ import os
 from typing import Any
 
 from storage.importers.common import (
-    IMPORT_ID,
     IMPORT_SOURCE,
     ImportReport,
     already_imported,
+    complete,
     iso,
+    one_run,
     present,
+    storable_key,
 )
+from storage.limits import MAX_TAG_LENGTH, MAX_TAGS
 from storage.tracker import Tracker, redact_uri
 
 TAG = "imported:mlflow"
@@ -48,6 +51,16 @@ def _client(uri: str) -> Any:
     return MlflowClient(tracking_uri=uri)
 
 
+def _experiments(client: Any) -> list[Any]:
+    out, token = [], None
+    while True:
+        page = client.search_experiments(max_results=PAGE, page_token=token)
+        out += list(page)
+        token = getattr(page, "token", None)
+        if not token:
+            return out
+
+
 def _runs(client: Any, experiment_id: str) -> list[Any]:
     out, token = [], None
     while True:
@@ -61,7 +74,7 @@ def _runs(client: Any, experiment_id: str) -> list[Any]:
 def import_mlflow(uri: str, tracker: Tracker, experiments: list[str] | None = None) -> ImportReport:
     """Import the runs of every (or the named) MLflow experiment not imported before."""
     client = _client(uri)
-    found = client.search_experiments()
+    found = _experiments(client)
     if experiments:
         missing = set(experiments) - {e.name for e in found}
         if missing:
@@ -76,25 +89,34 @@ def import_mlflow(uri: str, tracker: Tracker, experiments: list[str] | None = No
             if (before := already_imported(tracker, import_id)) is not None:
                 report.skipped.append((name, before))
                 continue
-            tags = {k: v for k, v in data.tags.items() if not k.startswith("mlflow.")}
+            user = {k: v for k, v in data.tags.items() if not k.startswith("mlflow.")}
             system = {k: v for k, v in data.tags.items() if k.startswith("mlflow.")}
+            # a tag anycost cannot hold (over 200 characters, or past 100 tags) is kept as a
+            # param mlflow.tag.<key> instead of failing the import
+            named = [(k, f"{k}:{v}" if v else k, v) for k, v in sorted(user.items())]
+            tags = [t for _, t, _ in named if len(t) <= MAX_TAG_LENGTH][: MAX_TAGS - 1]
+            long = {f"mlflow.tag.{k}": v for k, t, v in named if t not in tags}
             run_id = tracker.start_run(
                 name=info.run_name or info.run_id, experiment=exp.name,
-                config=dict(data.params), notes=system.pop(NOTE_TAG, None),
-                tags=[TAG, *(f"{k}:{v}" if v else k for k, v in sorted(tags.items()))],
+                config=dict(data.params), notes=system.pop(NOTE_TAG, None), tags=[TAG, *tags],
             )  # fmt: skip
-            tracker.log_params(present({
-                IMPORT_SOURCE: "mlflow", IMPORT_ID: import_id, "import.uri": redact_uri(uri),
-                "import.status": info.status, "import.start_time": iso(_s(info.start_time)),
-                "import.end_time": iso(_s(info.end_time)), **system,
-            }))  # fmt: skip
-            points = 0
-            for key in data.metrics:
-                for m in client.get_metric_history(info.run_id, key):
-                    tracker.log_metrics({key: m.value}, max(int(m.step), 0),
-                                        wall_time=_s(m.timestamp))  # fmt: skip
-                    points += 1
-            tracker.set_status(STATUS.get(info.status, "killed"))
+            with one_run(tracker):
+                tracker.log_params(present({
+                    IMPORT_SOURCE: "mlflow", "import.uri": redact_uri(uri),
+                    "import.status": info.status, "import.start_time": iso(_s(info.start_time)),
+                    "import.end_time": iso(_s(info.end_time)), **system, **long,
+                }))  # fmt: skip
+                points = 0
+                for key in data.metrics:
+                    history = client.get_metric_history(info.run_id, key)
+                    if not storable_key(key):
+                        report.dropped_keys[key] = report.dropped_keys.get(key, 0) + len(history)
+                        continue
+                    for m in history:
+                        tracker.log_metrics({key: m.value}, max(int(m.step), 0),
+                                            wall_time=_s(m.timestamp))  # fmt: skip
+                        points += 1
+                complete(tracker, import_id, STATUS.get(info.status, "killed"))
             report.imported.append((name, run_id, points))
     return report
 

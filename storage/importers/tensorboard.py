@@ -11,12 +11,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from storage.importers.common import (
-    IMPORT_ID,
     IMPORT_SOURCE,
     ImportReport,
     already_imported,
+    complete,
     iso,
+    one_run,
     present,
+    storable_key,
 )
 from storage.importers.tfevents import EVENT_FILE_MARK, EventLog, read_run_dir
 from storage.tracker import Tracker
@@ -69,15 +71,19 @@ def import_dir(root: Path, tracker: Tracker, experiment: str | None = None) -> I
             continue
         run_id = tracker.start_run(name=name, experiment=experiment, config=log.hparams,
                                    tags=[TAG])  # fmt: skip
-        tracker.log_params(present({IMPORT_SOURCE: "tensorboard", IMPORT_ID: import_id,
-                            "import.path": str(directory.resolve()),
-                            "import.first_event": iso(log.first_wall_time),
-                            "import.last_event": iso(log.last_wall_time)}))  # fmt: skip
-        points = 0
-        for tag, series in log.scalars.items():
-            for step, value, wall in series:
-                tracker.log_metrics({tag: value}, step, wall_time=wall or None)
-                points += 1
-        tracker.set_status("succeeded")  # flushes the points first
+        with one_run(tracker):
+            tracker.log_params(present({IMPORT_SOURCE: "tensorboard",
+                                        "import.path": str(directory.resolve()),
+                                        "import.first_event": iso(log.first_wall_time),
+                                        "import.last_event": iso(log.last_wall_time)}))  # fmt: skip
+            points = 0
+            for tag, series in log.scalars.items():
+                if not storable_key(tag):
+                    report.dropped_keys[tag] = report.dropped_keys.get(tag, 0) + len(series)
+                    continue
+                for step, value, wall in series:
+                    tracker.log_metrics({tag: value}, step, wall_time=wall or None)
+                    points += 1
+            complete(tracker, import_id, "succeeded")
         report.imported.append((name, run_id, points))
     return report

@@ -213,7 +213,8 @@ def read_event_file(path: Path, into: EventLog) -> None:
     for k, rec in enumerate(records(path)):
         try:
             _add_event(rec, into)
-        except (EventFileError, struct.error, UnicodeDecodeError) as e:
+        # a field of an unexpected wire type reaches the decoders as an int, not bytes
+        except (EventFileError, struct.error, UnicodeDecodeError, AttributeError, TypeError) as e:
             if k == 0:
                 raise EventFileError(f"{path}: not a TensorBoard event file ({e})") from None
             raise EventFileError(f"{path}: record {k} does not decode ({e})") from None

@@ -136,3 +136,10 @@ def test_table3_trains_one_conditional_policy_per_column_scored_at_every_row():
     assert res["rows"]["1"]["constrained"]["mean"] == [pytest.approx(0.1), 50.0]
     text = table3_cheetah.markdown(res, 5000, table3_cheetah.TITLE, table3_cheetah.ABOUT)
     assert "| 3.5 | +0.10 / 50 (1×, 5k) | **+0.65 / 100** (1×, 5k) |" in text
+
+
+def test_table2_leaves_a_diverged_seed_out_of_the_mean():
+    import table2_cheetah
+
+    assert table2_cheetah._mean([0.2, "nan", None, 0.4, "inf"]) == pytest.approx(0.3)
+    assert table2_cheetah._mean(["nan"]) is None

@@ -90,3 +90,63 @@ def test_a_truncated_last_record_is_left_out(logdir: Path) -> None:
     [f] = [p for p in (logdir / "group" / "lr-0.1").iterdir() if "tfevents" in p.name]
     f.write_bytes(f.read_bytes()[:-7])  # the writer died inside its last record
     assert [s for s, _, _ in read_run_dir(f.parent).scalars["train/loss"]] == [5]
+
+
+def test_an_import_cut_short_is_marked_failed_and_imported_again(
+    logdir: Path, store: Store, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    tracker = Tracker.from_uri(store.url, data_dir=tmp_path / "data")
+    calls = {"n": 0}
+    real = tracker.log_metrics
+
+    def failing(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # Ctrl-C in the middle of the first run
+        return real(*args, **kwargs)
+
+    try:
+        monkeypatch.setattr(tracker, "log_metrics", failing)
+        with pytest.raises(KeyboardInterrupt):
+            import_dir(logdir, tracker)
+        monkeypatch.setattr(tracker, "log_metrics", real)
+        # group/lr-0.1 (2 points) came in whole; lr-0.01 was cut at its first point
+        [cut] = store.list_runs(status="failed")[0]
+        assert cut.name == "lr-0.01" and "import.id" not in store.get_params(cut.id)
+        again = import_dir(logdir, tracker)  # the cut run comes in again, in full
+    finally:
+        tracker.close()
+    assert [name for name, _, _ in again.imported] == ["lr-0.01"]
+    assert [name for name, _ in again.skipped] == ["group/lr-0.1"]
+    full = {r.name: r for r in store.list_runs(status="succeeded")[0]}
+    assert store.read_full(full["lr-0.01"].id)["eval/reward"].steps.tolist() == [0, 10, 20, 30, 40]
+
+
+def test_a_metric_key_the_store_cannot_hold_is_left_out_and_said_so(
+    tmp_path: Path, store: Store
+) -> None:
+    w = torch_tb.SummaryWriter(str(tmp_path / "tb" / "run"))
+    w.add_scalar("k" * 300, 1.0, 0)
+    w.add_scalar("loss", 0.5, 0)
+    w.close()
+    tracker = Tracker.from_uri(store.url, data_dir=tmp_path / "data")
+    try:
+        report = import_dir(tmp_path / "tb", tracker)
+    finally:
+        tracker.close()
+    assert report.dropped_keys == {"k" * 300: 1}
+    assert any("left out 1 points of the metric" in line for line in report.lines())
+    assert list(store.read_full(report.imported[0][1])) == ["loss"]
+
+
+def test_a_field_of_the_wrong_wire_type_is_an_event_file_error(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    good = b"\x09" + struct.pack("<d", 1.0)  # wall_time
+    bad = b"\x2a\x04\x0a\x02\x08\x05"  # a summary value whose tag is a varint
+    data = b""
+    for record in (good, bad):
+        data += struct.pack("<Q", len(record)) + b"\0" * 4 + record + b"\0" * 4
+    (run / "events.out.tfevents.2.host").write_bytes(data)
+    with pytest.raises(EventFileError, match="record 1 does not decode"):
+        read_run_dir(run)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from datetime import timedelta, timezone
+
 import pytest
 
 from storage import Store
@@ -62,6 +64,7 @@ def names(store: Store, lab: dict[str, int], text: str) -> set[str]:
         ("method = penalty and (seed = 0 or seed = 2)", {"p1", "p2"}),
         ("method = penalty or method = constrained and seed = 1", {"c2", "p1", "p2"}),  # and first
         ("NOT method = penalty", {"c1", "c2"}),
+        ("not notes ~ overshoots", {"c1", "c2", "p2"}),  # runs without notes too, as with !~
         ("experiment = grid", {"p1", "p2"}),
         ("task ~ cheetah", {"p1", "p2"}),
         ("notes ~ 'overshoots at'", {"p1"}),
@@ -107,6 +110,7 @@ def test_a_percent_or_underscore_in_a_contains_value_is_literal(store: Store) ->
         ("method = a and", "expected a field, found the end of the filter", 15),
         ("params. = 1", "needs a key", 1),
         ("method = a ; drop table runs", "unexpected character ';'", 12),
+        ("id = 1e20", "below 2^63", 6),
     ],
 )
 def test_errors_point_at_the_offending_token(text: str, message: str, column: int) -> None:
@@ -149,3 +153,14 @@ def test_runs_sort_in_sql_by_a_metric_or_a_param(
     assert [by_id[r.id] for r in page] == expected and count == 4
     page, _ = store.list_runs(order_by=order_by, limit=2, offset=1)  # pages of the same order
     assert [by_id[r.id] for r in page] == expected[1:3]
+
+
+def test_a_time_with_an_offset_compares_as_the_same_instant(store: Store) -> None:
+    run = store.create_run()
+    created = store.get_run(run.id).created_at  # UTC
+    later = (created + timedelta(minutes=30)).astimezone(timezone(timedelta(hours=2)))
+    assert [r.id for r in store.list_runs(filter=f"created_at < '{later.isoformat()}'")[0]] == [
+        run.id
+    ]  # 30 min after creation, written in UTC+2: still after it
+    earlier = (created - timedelta(minutes=30)).astimezone(timezone(timedelta(hours=-5)))
+    assert store.list_runs(filter=f"created_at < '{earlier.isoformat()}'")[0] == []

@@ -502,7 +502,11 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
     const params = varyingParams(runs).filter((p) => p !== "seed" || groupBy.length === 0);
     const axes = buildAxes(runs, params, keys);
     parallelCard.hidden = runs.length < 2 || axes.length < 2;
-    if (parallelCard.hidden) return;
+    if (parallelCard.hidden) {
+      brushes.clear(); // a brush nobody can see or clear must not filter the page
+      kept = null;
+      return;
+    }
     for (const id of [...brushes.keys()]) if (!axes.some((a) => a.id === id)) brushes.delete(id);
     // new values (a live refresh) can move runs in or out of a brush
     kept = brushes.size

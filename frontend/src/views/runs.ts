@@ -49,9 +49,9 @@ export const PAGE_SIZE = 100;
 /**
  * The server's `order_by` for a column, or null for the columns only the page in hand can be
  * sorted by (progress, duration: they come from jobs and clocks, not the store). A headline
- * column sorts by the first of its keys that a run on the page has.
+ * column sorts by its first key on every page (runs with only a later key sort last).
  */
-export function serverOrder(id: string, runs: readonly Run[]): string | null {
+export function serverOrder(id: string): string | null {
   if (id === "id" || id === "name" || id === "status") return id;
   if (id.startsWith("p:")) {
     const name = id.slice(2);
@@ -59,8 +59,8 @@ export function serverOrder(id: string, runs: readonly Run[]): string | null {
   }
   if (id.startsWith("m:")) return `metrics.${id.slice(2)}`;
   if (id.startsWith("h:")) {
-    const keys = HEADLINE_KEYS[id.slice(2)] ?? [];
-    const key = keys.find((k) => runs.some((r) => r.summary?.[k])) ?? keys[0];
+    // always its first key (the one the trainer logs): the same order on every page
+    const key = (HEADLINE_KEYS[id.slice(2)] ?? [])[0];
     return key ? `metrics.${key}` : null;
   }
   return null;
@@ -489,7 +489,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     const cols = [...baseCols(), ...metricCols.map(metricCol), ...tailCols(jobs, act)];
     const desc = sort.startsWith("-");
     const sortCol = cols.find((c) => c.id === sort.replace(/^-/, "")) ?? cols[0];
-    const byServer = serverOrder(sortCol.id, runs) !== null;
+    const byServer = serverOrder(sortCol.id) !== null;
     const rows = [...runs].sort((a, b) => {
       if (byServer) return 0; // the page came in this order (stable sort keeps it)
       const c = compareValues(sortCol.value(a), sortCol.value(b));
@@ -520,11 +520,11 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
             class: `sortable${c.num ? " num" : ""}${sortCol.id === c.id ? (desc ? " desc" : " asc") : ""}`,
             title:
               (c.title ?? `sort by ${c.label}`) +
-              (serverOrder(c.id, runs) === null ? " (sorts this page)" : ""),
+              (serverOrder(c.id) === null ? " (sorts this page)" : ""),
             dataset: { col: c.id },
             onclick: () => {
               sort = sort === c.id ? `-${c.id}` : c.id;
-              if (serverOrder(c.id, runs) === null) {
+              if (serverOrder(c.id) === null) {
                 syncUrl();
                 return renderTable();
               }
@@ -620,7 +620,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     try {
       // Jobs are optional: runs logged from outside have none, and an old server has no jobs API.
       const sortId = sort.replace(/^-/, "");
-      const by = serverOrder(sortId, runs);
+      const by = serverOrder(sortId);
       const order_by = by ? `${sort.startsWith("-") ? "-" : ""}${by}` : "-id";
       const [got, jobList] = await Promise.all([
         api.listRuns(filters, PAGE_SIZE, ctrl.signal, { offset: page * PAGE_SIZE, order_by }),
