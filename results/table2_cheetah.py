@@ -37,9 +37,9 @@ HERE = Path(__file__).resolve().parent
 EXPERIMENT = "table2-cheetah"
 UNBOUNDED = "∞"
 PROTOCOLS = ("sampled", "mean")
-CHEETAH_OPTIONS: list[str] = ["--cost-scale", "300", "--cost-loss-weight", "1.0"]
-"""On top of the cheetah preset, from results/cheetah_screen.md (Q_c in W is ≈ 4·10⁴ against
-Q_r ≤ 300: the cost heads learn Q_c / 300)."""
+CHEETAH_OPTIONS: list[str] = []
+"""On top of the cheetah preset (which took results/cheetah_screen.md's winner: one actor's policy
+steps, cost heads learning Q_c / 300); kept so a later screen's choice can be tried here first."""
 
 
 def column(method: str, alpha: float | None) -> str:

@@ -65,6 +65,14 @@ _TABLE_IV_MINITAUR: dict[str, Any] = {
 }
 
 CPU_DEPARTURES: dict[str, str] = {
+    "epsilon": "with epsilon_mean and epsilon_cov: on cheetah-velocity ε 0.1, ε_μ 1e-2, ε_Σ "
+    "1e-5 (Table IV's cartpole column) instead of the Minitaur column's 1e-2 / 1e-4 / 1e-6, which were set for 100 actors: "
+    "with one actor and these, constrained at 1 m/s reached 0.94 m/s at 314 W (sampled actions, "
+    "100k steps, seed 0) against 0.84 m/s at 494 W (results/cheetah_screen.md); critic_lr 1e-3 "
+    "as on cartpole",
+    "cost_scale": "300 on cheetah-velocity: Q_c in W-steps reaches ≈ 4·10⁴ against Q_r ≤ 300, "
+    "so the cost heads learn Q_c / 300 and their squared error no longer dwarfs Q_r's in the "
+    "torso they share",
     "policy_lr": "3e-4 instead of Table IV's 1e-5: with one actor instead of 32 the run sees "
     "far fewer updates per wall-clock hour, and 1e-5 barely moves the policy in 300k steps",
     "actors": "1 instead of Table IV's 32/100 actors: the machine has 2 cores",
@@ -106,7 +114,17 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     "humanoid-stand": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
     "humanoid-walk": {**_TABLE_IV_HUMANOID, "policy_lr": 3e-4},
-    "cheetah-velocity": {**_TABLE_IV_MINITAUR, "policy_lr": 3e-4},
+    "cheetah-velocity": {
+        **_TABLE_IV_MINITAUR,
+        "policy_lr": 3e-4,
+        # one actor's policy steps (Table IV's cartpole column) and critic rate, and cost heads
+        # of Q_r's size: results/cheetah_screen.md
+        "epsilon": 0.1,
+        "epsilon_mean": 1e-2,
+        "epsilon_cov": 1e-5,
+        "critic_lr": 1e-3,
+        "cost_scale": 300.0,
+    },
 }
 """Hyperparameter presets per task: Table IV with the CPU departures above applied."""
 

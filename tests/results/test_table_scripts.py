@@ -66,7 +66,10 @@ def test_table2_plans_every_cell_and_the_unbounded_row():
     )  # fmt: skip
     assert jobs["α=0.001@∞/seed0"]["method"] == "fixed-penalty"
     assert "target" not in jobs["α=0.001@∞/seed0"]  # the unbounded row: raw velocity
-    assert all(j["cost_scale"] == 300.0 for j in jobs.values())
+    from trainer.cli import parse_config
+
+    cfg, _ = parse_config(specs[0].args)  # the preset's scaled cost heads, as screened
+    assert cfg.cost_scale == 300.0 and cfg.epsilon_mean == 1e-2
 
 
 def test_table2_bad_targets_are_one_line_errors(tmp_path):
