@@ -28,10 +28,11 @@ class TrainerTarget:
 
 
 def config_args(config: Mapping[str, Any]) -> list[str]:
-    """TrainConfig fields as trainer CLI options (None values are left to the trainer's default)."""
+    """TrainConfig fields as trainer CLI options (None values and empty lists, such as no
+    eval_extra_targets, are left to the trainer's default: an option with no value is an error)."""
     out: list[str] = []
     for key, value in config.items():
-        if value is None:
+        if value is None or (isinstance(value, list | tuple) and not value):
             continue
         opt = "--" + key.replace("_", "-")
         if isinstance(value, bool):

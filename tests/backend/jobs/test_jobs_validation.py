@@ -132,3 +132,16 @@ def test_presets_lay_out_the_papers_tables(
     assert got["progress"]["steps_total"] == 1000 * jobs
     names = [p["name"] for p in api.get("/api/sweeps/presets").json()]
     assert names == ["table-1", "table-2", "table-3"]
+
+
+@pytest.mark.parametrize("task", ["cartpole-swingup", "cheetah-velocity"])
+def test_every_field_of_a_stored_job_config_reaches_the_trainer_as_it_was(task: str) -> None:
+    """A job's config holds every field (empty tuples too); its command line must parse back to
+    the same config, or the trainer dies on its first argument."""
+    from backend.jobs.command import config_args
+    from trainer.cli import parse_config
+    from trainer.config import TrainConfig
+
+    cfg = TrainConfig(task=task, method="constrained")
+    parsed, _ = parse_config(config_args(cfg.model_dump(mode="json")))
+    assert parsed == cfg
