@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from backend.api.bounds import Config, Tags, int_bounds, text_bounds
 from backend.api.schemas.metrics import MetricSummary
@@ -34,7 +34,7 @@ class RunUpdate(BaseModel):
     tags: Tags | None = None
     notes: Annotated[str, text_bounds()] | None = None
     status: RunStatus | None = None
-    archived: bool | None = None
+    archived: StrictBool | None = None
     """true hides the run from lists (GET /api/runs?archived=include shows it); false restores"""
 
 

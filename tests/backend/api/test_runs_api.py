@@ -180,3 +180,10 @@ def test_facets_list_the_tasks_and_methods_runs_have(client: TestClient, make_ru
     assert client.get("/api/runs/facets").json() == {
         "task": ["cartpole-swingup", "humanoid-stand"], "method": ["constrained", "penalty"],
     }  # fmt: skip
+
+
+def test_archived_takes_only_a_boolean(client: TestClient, make_run: MakeRun) -> None:
+    run = make_run()
+    for bad in (0, 1, "yes", "true"):  # found by the fuzzer: 0 was taken as false
+        r = client.patch(f"/api/runs/{run['id']}", json={"archived": bad})
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "archived"]
