@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from runs import RunBook, RunSpec
+from runs import RunBook, RunSpec, add_book_options, check_book_options
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "cheetah-screen"
@@ -165,19 +165,12 @@ def write_report(book: RunBook, command: str, target: float) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
-    ap.add_argument("--steps", type=int, default=100_000)
-    ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--parallel", type=int, default=2)
-    ap.add_argument("--eval-every", type=int, default=20_000)
     ap.add_argument("--target", type=float, default=1.0, help="fixed target velocity (m/s)")
-    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/cheetah_screen"))
-    ap.add_argument("--server", help="submit to this running anycost server instead")
-    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+    add_book_options(
+        ap, data_dir="~/.cache/anycost/cheetah_screen", steps=100_000, seeds=1, eval_every=20_000
+    )
     a = ap.parse_args()
-    if min(a.steps, a.seeds, a.parallel, a.eval_every) <= 0 or a.first_seed < 0:
-        print("error: --steps, --seeds, --parallel, --eval-every must be > 0", file=sys.stderr)
-        sys.exit(2)
+    check_book_options(a)
     book = RunBook(a.data_dir, EXPERIMENT, a.server, a.parallel)
     todo = specs(a.variants, a.steps, a.seeds, a.eval_every, a.target, a.first_seed)
     command = "uv run python results/cheetah_screen.py " + shlex.join(sys.argv[1:])

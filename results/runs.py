@@ -291,3 +291,24 @@ class RunBook:
         except KeyboardInterrupt:
             print("stopped: the jobs resume when the script is started again", flush=True)
             raise SystemExit(130) from None
+
+
+def add_book_options(ap: Any, *, data_dir: str, steps: int, seeds: int, eval_every: int) -> None:
+    """The options every result script shares: the run budget, the seeds, the book's server."""
+    ap.add_argument("--steps", type=int, default=steps)
+    ap.add_argument("--seeds", type=int, default=seeds)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first … first+seeds−1")
+    ap.add_argument("--parallel", type=int, default=2)
+    ap.add_argument("--eval-every", type=int, default=eval_every)
+    ap.add_argument("--data-dir", type=Path, default=Path(data_dir),
+                    help="data dir of the server the script starts (its dashboard shows the runs)")  # fmt: skip
+    ap.add_argument("--server", help="submit to this running anycost server instead")
+    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+
+
+def check_book_options(a: Any) -> None:
+    """One line on stderr and exit code 2 for a budget that cannot run."""
+    if min(a.steps, a.seeds, a.parallel, a.eval_every) <= 0 or a.first_seed < 0:
+        print("error: --steps, --seeds, --parallel, --eval-every must be > 0 and --first-seed "
+              ">= 0", file=sys.stderr)  # fmt: skip
+        sys.exit(2)

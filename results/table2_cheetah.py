@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from runs import RunBook, RunSpec
+from runs import RunBook, RunSpec, add_book_options, check_book_options
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "table2-cheetah"
@@ -154,18 +154,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--targets", type=float, nargs="+", default=[0.5, 1.5, 3.0])
     ap.add_argument("--alphas", type=float, nargs="+", default=[1e-4, 1e-3, 1e-2])
-    ap.add_argument("--steps", type=int, default=100_000)
-    ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--parallel", type=int, default=2)
-    ap.add_argument("--eval-every", type=int, default=20_000)
-    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/table2"))
-    ap.add_argument("--server", help="submit to this running anycost server instead")
-    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+    add_book_options(
+        ap, data_dir="~/.cache/anycost/table2", steps=100_000, seeds=2, eval_every=20_000
+    )
     a = ap.parse_args()
-    if min(a.steps, a.seeds, a.parallel, a.eval_every) <= 0 or a.first_seed < 0:
-        print("error: --steps, --seeds, --parallel, --eval-every must be > 0", file=sys.stderr)
-        sys.exit(2)
+    check_book_options(a)
     if any(t <= 0 for t in a.targets) or any(x <= 0 for x in a.alphas):
         print("error: --targets and --alphas must be > 0", file=sys.stderr)
         sys.exit(2)

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from runs import RunBook, RunSpec
+from runs import RunBook, RunSpec, add_book_options, check_book_options
 from table2_cheetah import CHEETAH_OPTIONS, PROTOCOLS, column, markdown, summarise
 
 HERE = Path(__file__).resolve().parent
@@ -87,23 +87,18 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=6, help="targets evaluated across the range")
     ap.add_argument("--outside", type=float, default=3.5, help="a target outside the range")
     ap.add_argument("--alphas", type=float, nargs="+", default=[1e-4, 1e-3, 1e-2])
-    ap.add_argument("--steps", type=int, default=200_000)
-    ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--parallel", type=int, default=2)
-    ap.add_argument("--eval-every", type=int, default=50_000)
-    ap.add_argument("--data-dir", type=Path, default=Path("~/.cache/anycost/table3"))
-    ap.add_argument("--server", help="submit to this running anycost server instead")
-    ap.add_argument("--report", action="store_true", help="only write the table from stored runs")
+    add_book_options(
+        ap, data_dir="~/.cache/anycost/table3", steps=200_000, seeds=2, eval_every=50_000
+    )
     a = ap.parse_args()
     lo, hi = a.range
     if not 0 <= lo < hi or lo <= a.outside <= hi or a.grid < 2:
         print("error: --range needs 0 <= LO < HI, --outside a target outside it, --grid >= 2",
               file=sys.stderr)  # fmt: skip
         sys.exit(2)
-    if min(a.steps, a.seeds, a.parallel, a.eval_every) <= 0 or any(x <= 0 for x in a.alphas):
-        print("error: --steps, --seeds, --parallel, --eval-every, --alphas must be > 0",
-              file=sys.stderr)  # fmt: skip
+    check_book_options(a)
+    if any(x <= 0 for x in a.alphas):
+        print("error: --alphas must be > 0", file=sys.stderr)
         sys.exit(2)
     book = RunBook(a.data_dir, EXPERIMENT, a.server, a.parallel)
     todo = specs(lo, hi, a.grid, a.outside, a.alphas, a.steps, a.seeds, a.eval_every,
