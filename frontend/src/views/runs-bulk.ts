@@ -69,7 +69,13 @@ export function bulkBar(
 
   const update = () => {
     const n = selectedRuns().length;
-    el.hidden = n === 0;
+    // What the last action did stays in view after it emptied the selection (archiving the
+    // only selected run takes its row, and so the selection, away).
+    el.hidden = n === 0 && !note.textContent;
+    if (n === 0) {
+      mount(el, note);
+      return;
+    }
     mount(
       el,
       h("span", null, `${n} selected`),
