@@ -52,6 +52,8 @@ def specs(lo: float, hi: float, grid: int, outside: float, alphas: list[float], 
                     "--experiment", EXPERIMENT, *CHEETAH_OPTIONS]  # fmt: skip
             if alpha is not None:
                 args += ["--alpha", f"{alpha:g}"]
+            else:  # the constrained policy is the dashboard's demo run (results/demo.py)
+                args += ["--record-rollouts"]
             col = column(method, alpha)
             out.append(RunSpec(f"{col}/seed{seed}", args, steps, {"column": col, "seed": seed}))
     return out
@@ -86,7 +88,8 @@ def main() -> None:
     ap.add_argument("--range", type=float, nargs=2, default=[0.5, 3.0], metavar=("LO", "HI"))
     ap.add_argument("--grid", type=int, default=6, help="targets evaluated across the range")
     ap.add_argument("--outside", type=float, default=3.5, help="a target outside the range")
-    ap.add_argument("--alphas", type=float, nargs="+", default=[1e-4, 1e-3, 1e-2])
+    ap.add_argument("--alphas", type=float, nargs="*", default=[1e-4, 1e-3, 1e-2],
+                    help="clipped-penalty columns (none: the constrained column alone)")  # fmt: skip
     add_book_options(
         ap, data_dir="~/.cache/anycost/table3", steps=200_000, seeds=2, eval_every=50_000
     )

@@ -4,6 +4,7 @@
     train, view      hand over to `python -m trainer` / `python -m trainer.viewer` (os.execv)
     submit, sweep    queue jobs on a running server over HTTP (remote.py)
     import           runs from TensorBoard event files or MLflow (imports.py)
+    import-demo      the committed demo run into a store (demo.py)
     worker           run queued jobs from the database without serving the API (worker.py)
 
 `train` and `view` replace this process: the backend and its CLI never import torch, and signals
@@ -35,7 +36,7 @@ class CliError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from backend.cli import imports, remote, serve, worker
+    from backend.cli import demo, imports, remote, serve, worker
 
     parser = Parser(prog="anycost", description="anycost: value-constrained RL lab")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -53,6 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     remote.add_commands(sub)
     worker.add_command(sub)
     imports.add_command(sub)
+    demo.add_command(sub)
     return parser
 
 

@@ -118,6 +118,11 @@ def test_table3_trains_one_conditional_policy_per_column_scored_at_every_row():
     specs = table3_cheetah.specs(0.5, 3.0, 6, 3.5, [1e-3], 5000, 1, 1000)
     assert [s.key for s in specs] == ["constrained/seed0", "α=0.001/seed0"]
     job = spec_job(specs[1])[0]
+    assert spec_job(specs[0])[0]["record_rollouts"] is True  # the demo run's rollouts and heatmaps
+    assert "record_rollouts" not in job
+    assert [s.key for s in table3_cheetah.specs(0.5, 3.0, 6, 3.5, [], 5000, 1, 1000)] == [
+        "constrained/seed0"
+    ]
     assert tuple(job["target_range"]) == (0.5, 3.0)
     assert tuple(job["eval_extra_targets"]) == (3.5,) and job["eval_grid"] == 6
     assert (job["method"], job["alpha"]) == ("clipped-penalty", 0.001)
@@ -146,3 +151,31 @@ def test_table2_leaves_a_diverged_seed_out_of_the_mean():
 
     assert table2_cheetah._mean([0.2, "nan", None, 0.4, "inf"]) == pytest.approx(0.3)
     assert table2_cheetah._mean(["nan"]) is None
+
+
+def test_fig4_pairs_the_global_and_per_state_lambda_and_draws_the_three_panels(tmp_path):
+    import fig4_cheetah
+    from runs import spec_job
+
+    specs = fig4_cheetah.specs(1.0, 5000, 1, 1000)
+    assert [spec_job(s)[0]["method"] for s in specs] == ["constrained-global", "constrained"]
+    assert all(spec_job(s)[0]["target"] == 1.0 for s in specs)
+    steps = [1000, 2000, 3000, 4000]
+    swinging = {"eval/sampled/overshoot": {"step": steps, "value": [-0.5, 0.4, -0.3, 0.3]},
+                "eval/sampled/velocity": {"step": steps, "value": [0.5, 1.4, 0.7, 1.3]},
+                "eval/sampled/penalty_settled": {"step": steps, "value": [100.0, 300, 150, 280]},
+                "lagrange/lambda_mean": {"step": steps, "value": [10.0, 50, 5, 40]},
+                "lagrange/lambda_std": {"step": steps, "value": [0.0] * 4}}  # fmt: skip
+    r = fig4_cheetah.reading(swinging)  # the second half: steps 3000 and 4000
+    assert r["mean_abs_overshoot"] == pytest.approx(0.3)
+    assert r["overshoot_std"] == pytest.approx(0.3)
+    assert (r["mean_power"], r["mean_lambda"]) == (pytest.approx(215.0), pytest.approx(22.5))
+    res = {"command": "cmd", "wall_s": 1, "target": 1.0, "runs": [
+        {"run": s.key, "method": s.meta["method"], "seed": 0, "steps": 4000, "curves": swinging,
+         "reading": r} for s in specs]}  # fmt: skip
+    png = tmp_path / "fig4.png"
+    fig4_cheetah.draw(res, png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert "| constrained-global seed 0 | 4000 | 0.30 | 0.30 | 215 | 22.5 |" in (
+        fig4_cheetah.markdown(res)
+    )
