@@ -73,6 +73,7 @@ class LiveViewer:
         self._last_heat = self._last_plot = 0.0
         self._heat_dirty = True
         self.lam_now = float("nan")
+        self.heat_drawn: dict[str, Any] | None = None  # what the λ panel shows now (state())
         self._build_gui()
 
     # --- GUI -----------------------------------------------------------------------------------
@@ -265,6 +266,8 @@ class LiveViewer:
         row = panels.to_pixel(axis_value(dy, obs, goal), dy.low, dy.high, size, True, True)
         panels.draw_marker(img, row, col, color=(255, 40, 40), r=6)
         self.heat.image = img
+        self.heat_drawn = {"marker": [row, col], "lambda_min": float(lam.min()),
+                           "lambda_max": float(lam.max()), "lambda_mean": float(lam.mean())}  # fmt: skip
         self.heat_caption.content = (
             f"λ from {lam.min():.3g} to {lam.max():.3g} (log colour scale "
             f"{lo:.2g}…{hi:.3g}); x {dx.low:g}…{dx.high:g}, y {dy.low:g}…{dy.high:g}"
@@ -317,6 +320,12 @@ class LiveViewer:
             "sim_steps": self.sim_steps,
             "episodes": self.episodes,
             "lambda": None if np.isnan(self.lam_now) else self.lam_now,
+            # the signal the chart shows, averaged over its window (what a user reads off it)
+            "measured_mean": float(np.mean(self.hist["measured"]))
+            if self.hist["measured"]
+            else None,
+            "window_s": WINDOW_S,
+            "heatmap": self.heat_drawn,
             "live_point": self.live_point(),
             "eval_points": len(self.eval_points),
             "qpos": self.data.qpos.tolist(),
