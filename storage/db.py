@@ -58,6 +58,9 @@ def make_engine(url: str, *, for_writes: bool = False) -> Engine:
         cur.execute("PRAGMA cache_size=-65536")  # 64 MiB page cache per connection
         cur.execute("PRAGMA mmap_size=268435456")  # read large metric chunks without copies
         cur.close()
+        # SQLite's lower() folds ASCII only; the filter language's `~` ("contains, any case")
+        # calls this instead, so "É" finds "é" as PostgreSQL's lower() does (storage/run_filter).
+        dbapi_conn.create_function("unicode_lower", 1, _unicode_lower, deterministic=True)
 
     begin = "BEGIN IMMEDIATE" if for_writes else "BEGIN"
 
@@ -70,3 +73,7 @@ def make_engine(url: str, *, for_writes: bool = False) -> Engine:
 
 def make_sessionmaker(engine: Engine) -> sessionmaker:
     return sessionmaker(bind=engine, expire_on_commit=False)
+
+
+def _unicode_lower(value: str | bytes | int | float | None) -> str | bytes | int | float | None:
+    return value.lower() if isinstance(value, str) else value

@@ -27,9 +27,11 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import ColumnElement, and_, exists, false, func, not_, or_, select
+from sqlalchemy import ColumnElement, String, and_, exists, false, func, not_, or_, select
 from sqlalchemy.dialects.postgresql import JSONB
+from sqlalchemy.ext.compiler import compiles
 from sqlalchemy.sql.expression import cast
+from sqlalchemy.sql.functions import FunctionElement
 
 from storage import models
 from storage.errors import StorageError
@@ -77,7 +79,7 @@ _TOKEN = re.compile(
       | (?P<op><=|>=|!=|==|!~|=|<|>|~)
       | (?P<lparen>\()
       | (?P<rparen>\))
-      | (?P<word>[A-Za-z0-9_.:/+\-]+)""",
+      | (?P<word>[\w.:/+\-]+)""",  # \w: letters of any script (a name ~ über needs no quotes)
     re.VERBOSE,
 )
 
@@ -275,9 +277,27 @@ def _ordered(col: Any, op: str, v: Any) -> ColumnElement[bool]:
     }[op]  # fmt: skip
 
 
+class unicode_lower(FunctionElement):  # the SQL function's name
+    """lower() that folds every letter: SQLite's own folds ASCII only, so there it is the
+    Python function storage/db.py registers on each connection; PostgreSQL's lower() does."""
+
+    type = String()
+    inherit_cache = True
+
+
+@compiles(unicode_lower)
+def _lower_default(element: Any, compiler: Any, **kw: Any) -> str:
+    return f"lower({compiler.process(element.clauses, **kw)})"
+
+
+@compiles(unicode_lower, "sqlite")
+def _lower_sqlite(element: Any, compiler: Any, **kw: Any) -> str:
+    return f"unicode_lower({compiler.process(element.clauses, **kw)})"
+
+
 def _contains(col: Any, text: str) -> ColumnElement[bool]:
     escaped = text.lower().replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
-    return func.lower(col).like(f"%{escaped}%", escape="\\")
+    return unicode_lower(col).like(f"%{escaped}%", escape="\\")
 
 
 def _time(c: Compare) -> datetime:

@@ -93,6 +93,14 @@ def test_a_percent_or_underscore_in_a_contains_value_is_literal(store: Store) ->
     assert [r.id for r in store.list_runs(filter="notes ~ 'lr_1 at 50%'")[0]] == [a]
 
 
+def test_contains_ignores_the_case_of_every_letter_on_both_databases(store: Store) -> None:
+    a = store.create_run(name="Überschwinger ÉTÉ", notes="Ωmega run").id
+    store.create_run(name="uber plain", notes="omega")
+    for text in ("name ~ über", "name ~ 'été'", "notes ~ ωMEGA", "name ~ ÜBER and notes ~ Ω"):
+        assert [r.id for r in store.list_runs(filter=text)[0]] == [a], text
+    assert a not in [r.id for r in store.list_runs(filter="name !~ überschwinger")[0]]
+
+
 @pytest.mark.parametrize(
     ("text", "message", "column"),
     [
