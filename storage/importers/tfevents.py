@@ -19,6 +19,7 @@ ends the file quietly; CRCs are not checked (crc32c is not in the standard libra
 
 from __future__ import annotations
 
+import os
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -197,15 +198,19 @@ def _hparams(content: bytes) -> dict[str, Any]:
 
 
 def records(path: Path) -> Iterator[bytes]:
-    data = path.read_bytes()
-    i = 0
-    while i + 12 <= len(data):
-        (n,) = struct.unpack_from("<Q", data, i)
-        end = i + 12 + n + 4
-        if end > len(data):
-            return  # the writer is still at this record
-        yield data[i + 12 : i + 12 + n]
-        i = end
+    """Each record's payload, read one record at a time (an event file of a long run can be
+    gigabytes: the import holds one record, not the file). Framing: length u64, its CRC u32,
+    the payload, its CRC u32."""
+    with path.open("rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        while len(head := f.read(12)) == 12:
+            (n,) = struct.unpack_from("<Q", head)
+            if n + 4 > size - f.tell():  # cut short, or a garbled length: never allocate it
+                return  # the writer is still at this record
+            body = f.read(n + 4)
+            if len(body) < n + 4:
+                return  # the writer is still at this record
+            yield body[:n]
 
 
 def read_event_file(path: Path, into: EventLog) -> None:

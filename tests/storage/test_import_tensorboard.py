@@ -92,6 +92,13 @@ def test_a_truncated_last_record_is_left_out(logdir: Path) -> None:
     assert [s for s, _, _ in read_run_dir(f.parent).scalars["train/loss"]] == [5]
 
 
+def test_a_garbled_record_length_ends_the_file_without_reading_it(logdir: Path) -> None:
+    [f] = [p for p in (logdir / "group" / "lr-0.1").iterdir() if "tfevents" in p.name]
+    with f.open("ab") as out:  # a length of 2^62 bytes: records() must not try to read it
+        out.write(struct.pack("<Q", 2**62) + b"\0" * 4 + b"x" * 100)
+    assert [s for s, _, _ in read_run_dir(f.parent).scalars["train/loss"]] == [5, 7]
+
+
 def test_an_import_cut_short_is_marked_failed_and_imported_again(
     logdir: Path, store: Store, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
