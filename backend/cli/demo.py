@@ -7,11 +7,12 @@ it, so a fresh clone's dashboard opens on a real run. Importing twice skips the 
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
 from backend.cli import CliError
-from backend.cli.imports import TO_HELP
+from backend.cli.settings import settings_from
 from backend.settings import REPO_ROOT
 
 DEMO_BUNDLE = REPO_ROOT / "results" / "demo" / "cheetah-conditional"
@@ -20,10 +21,17 @@ DEMO_TAG = "demo"
 
 def add_command(sub: Any) -> None:
     p = sub.add_parser("import-demo", help="add the committed demo run (a trained cheetah policy)")
-    p.add_argument("--to", help=TO_HELP)
+    p.add_argument(
+        "--to",
+        help="where the run goes: http://host:port of a server, sqlite:///file.db "
+        "or postgresql://… (default: $ANYCOST_TRACKING_URI, else the store `anycost "
+        "serve` opens: .env / ANYCOST_DATABASE_URL, else ./data/anycost.db)",
+    )
     p.add_argument("--if-empty", action="store_true", help="only into a store that has no runs")
     p.add_argument("--bundle", type=Path, default=DEMO_BUNDLE, help=argparse.SUPPRESS)
-    p.add_argument("--data-dir", type=Path, default=Path("./data"), help=argparse.SUPPRESS)
+    p.add_argument(
+        "--data-dir", type=Path, default=Path("./data"), help=argparse.SUPPRESS
+    )  # with --to
     p.set_defaults(run=import_demo_command, takes_config_options=False)
 
 
@@ -32,11 +40,17 @@ def import_demo_command(args: argparse.Namespace) -> int:
     from storage.importers.bundle import import_bundle
     from storage.run_bundle import BundleError
     from storage.sinks import SinkUnavailable
-    from storage.tracker import Tracker, redact_uri, resolve_tracking_uri
+    from storage.tracker import TRACKING_URI_ENV, Tracker, redact_uri, resolve_tracking_uri
 
-    to = resolve_tracking_uri(args.to, args.data_dir)
+    data_dir = args.data_dir
+    if args.to is None and not os.environ.get(TRACKING_URI_ENV):
+        # the store `anycost serve` opens (.env, ANYCOST_DATABASE_URL / ANYCOST_DATA_DIR, ./data)
+        settings = settings_from()
+        to, data_dir = settings.database_url, settings.data_dir
+    else:
+        to = resolve_tracking_uri(args.to, args.data_dir)
     try:
-        tracker = Tracker.from_uri(to, data_dir=args.data_dir)
+        tracker = Tracker.from_uri(to, data_dir=data_dir)
     except ValueError as e:
         raise CliError(f"--to: {e}") from None
     try:

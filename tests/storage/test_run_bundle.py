@@ -5,6 +5,7 @@ it is finished, a second import skips it, and a bundle that is not one is refuse
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -107,8 +108,8 @@ def test_a_manifest_path_outside_the_bundle_is_refused(source, tmp_path: Path) -
         read_bundle(tmp_path)
 
 
-def _anycost(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "backend.cli", *args], cwd=REPO,
+def _anycost(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "backend.cli", *args], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=patient(120))  # fmt: skip
 
 
@@ -124,6 +125,16 @@ def test_import_demo_command_if_empty_and_a_bad_bundle(source, tmp_path: Path) -
     assert r.stdout.splitlines()[-1] == "1 run imported, 0 already there"
     r = _anycost("import-demo", "--bundle", str(bundle_dir), "--to", to, "--if-empty")
     assert r.returncode == 0 and "the store has runs" in r.stdout
+    # without --to: the store `anycost serve` would open (here ANYCOST_DATA_DIR's)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ANYCOST_")}
+    served = tmp_path / "served"
+    r = _anycost(
+        "import-demo", "--bundle", str(bundle_dir), env={**env, "ANYCOST_DATA_DIR": str(served)}
+    )
+    assert r.returncode == 0, r.stderr
+    served_store = Store(f"sqlite:///{served / 'anycost.db'}", served)
+    assert [run.tags for run in served_store.list_runs()[0]] == [["paper", "demo"]]
+    served_store.close()
     r = _anycost("import-demo", "--bundle", str(tmp_path / "nothing"), "--to", to)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
