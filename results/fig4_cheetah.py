@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from runs import RunBook, RunSpec, add_book_options, check_book_options
+from runs import RunBook, RunSpec, add_book_options, check_book_options, write_markdown
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "fig4-cheetah"
@@ -164,7 +164,7 @@ def main() -> None:
                "runs": runs}  # fmt: skip
         (HERE / "fig4_cheetah.json").write_text(json.dumps(res, indent=1) + "\n")
         draw(res, HERE / "fig4_cheetah.png")
-        (HERE / "fig4_cheetah.md").write_text(markdown(res))
+        write_markdown(HERE / "fig4_cheetah.md", markdown(res))
         print(markdown(res))
     finally:
         book.close()

@@ -312,3 +312,17 @@ def check_book_options(a: Any) -> None:
         print("error: --steps, --seeds, --parallel, --eval-every must be > 0 and --first-seed "
               ">= 0", file=sys.stderr)  # fmt: skip
         sys.exit(2)
+
+
+READING = "## Reading"
+
+
+def write_markdown(path: Path, text: str) -> None:
+    """Write a table's markdown, keeping the `## Reading` section a person wrote under the last
+    one (what the numbers say against the paper): a re-run re-tabulates, it does not erase it."""
+    kept = ""
+    if path.is_file():
+        old = path.read_text()
+        if (at := old.find(f"\n{READING}\n")) >= 0:
+            kept = old[at:]
+    path.write_text(text.rstrip("\n") + "\n" + kept)

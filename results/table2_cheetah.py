@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from runs import RunBook, RunSpec, add_book_options, check_book_options
+from runs import RunBook, RunSpec, add_book_options, check_book_options, write_markdown
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = "table2-cheetah"
@@ -172,7 +172,7 @@ def main() -> None:
             book.run_all(todo)
         res = report(book, todo, command, time.time() - start)
         (HERE / "table2_cheetah.json").write_text(json.dumps(res, indent=1) + "\n")
-        (HERE / "table2_cheetah.md").write_text(markdown(res, a.steps))
+        write_markdown(HERE / "table2_cheetah.md", markdown(res, a.steps))
         print(markdown(res, a.steps))
     finally:
         book.close()

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from runs import RunBook, RunSpec, add_book_options, check_book_options
+from runs import RunBook, RunSpec, add_book_options, check_book_options, write_markdown
 from table2_cheetah import CHEETAH_OPTIONS, PROTOCOLS, column, markdown, summarise
 
 HERE = Path(__file__).resolve().parent
@@ -116,7 +116,7 @@ def main() -> None:
         res = report(book, todo, targets, command, time.time() - start)
         text = markdown(res, a.steps, TITLE, ABOUT)
         (HERE / "table3_cheetah.json").write_text(json.dumps(res, indent=1) + "\n")
-        (HERE / "table3_cheetah.md").write_text(text)
+        write_markdown(HERE / "table3_cheetah.md", text)
         print(text)
     finally:
         book.close()

@@ -179,3 +179,13 @@ def test_fig4_pairs_the_global_and_per_state_lambda_and_draws_the_three_panels(t
     assert "| constrained-global seed 0 | 4000 | 0.30 | 0.30 | 215 | 22.5 |" in (
         fig4_cheetah.markdown(res)
     )
+
+
+def test_a_rerun_rewrites_the_table_and_keeps_the_reading_a_person_wrote(tmp_path):
+    from runs import write_markdown
+
+    md = tmp_path / "table.md"
+    write_markdown(md, "# T\n\n| a |\n| 1 |\n")
+    md.write_text(md.read_text() + "\n## Reading\n\nconstrained wins at 1 m/s.\n")
+    write_markdown(md, "# T\n\n| a |\n| 2 |\n")
+    assert md.read_text() == "# T\n\n| a |\n| 2 |\n\n## Reading\n\nconstrained wins at 1 m/s.\n"
