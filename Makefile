@@ -5,7 +5,10 @@ NPM ?= npm
 
 .PHONY: run test test-fast setup frontend lint format bench clean
 
+# An empty store gets the committed demo run first (results/demo/), so the dashboard opens on a
+# real run (the store serve opens: .env, ANYCOST_DATABASE_URL / ANYCOST_DATA_DIR, ./data).
 run: setup frontend
+	$(UV) run anycost import-demo --if-empty
 	$(UV) run anycost serve
 
 # One pytest worker per core (pytest-xdist): most tests wait on a subprocess (a server, a trainer,
