@@ -28,6 +28,10 @@ from storage.run_bundle import export_run  # noqa: E402
 from storage.store import Store  # noqa: E402
 from trainer.checkpoint import load_checkpoint  # noqa: E402
 
+NAME = "demo: conditional constrained cheetah"
+NOTES = ("The demo run (results/demo/README.md): Table III's constrained column, trained on "
+         "targets z ~ U[0.5, 2] m/s for 100k steps. Open it live from this page (viser) and "
+         "move the target slider: it follows z within 0.15 m/s over 1.0–1.5 m/s.")  # fmt: skip
 VIEWER_KEYS = ("env_steps", "last_eval", "last_eval_step", "config")
 KEEP_KINDS_ALL = ("lambda-heatmap",)  # every one: the run page steps through them
 KEEP_KINDS_LAST = ("checkpoint", "rollout-states", "rerun-rollout")  # the last evaluation's
@@ -76,7 +80,9 @@ def main() -> None:
                 sys.exit(2)
             run_id = runs[0].id
         keep = chosen(store, run_id)
-        bundle = export_run(store, run_id, a.out, keep)
+        # the book's sweep:N tag names a sweep of a store the demo does not come with
+        tags = [t for t in store.get_run(run_id).tags if not t.startswith("sweep:")]
+        bundle = export_run(store, run_id, a.out, keep, name=NAME, notes=NOTES, tags=tags)
         for art in keep:
             if art["kind"] == "checkpoint":
                 with tempfile.TemporaryDirectory() as tmp:

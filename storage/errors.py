@@ -22,6 +22,11 @@ class InvalidBatch(StorageError):
         self.field = field
 
 
+class InvalidField(InvalidBatch):
+    """A field of a run the store refuses, e.g. an ended_at before started_at (HTTP 422 naming
+    the field)."""
+
+
 class BatchTooLarge(InvalidBatch):
     """A batch over MAX_BATCH_POINTS (HTTP 413)."""
 

@@ -1,6 +1,7 @@
 """One run as a directory of plain files, to commit, copy or import into any store.
 
     run.json       the run's fields (name, experiment, task, method, seed, config, tags, notes),
+                   its start and end (seconds from its first point: `started_s`, `ended_s`),
                    its params, its events, and a manifest of the files below
     metrics.npz    every point of every series: ``keys`` (the key names), and per point
                    ``key_index``, ``steps``, ``values``, ``wall_times`` (seconds since the run's
@@ -16,6 +17,7 @@ from __future__ import annotations
 import json
 import shutil
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -46,9 +48,15 @@ class Bundle:
         return self.root / "files" / path
 
 
-def export_run(store: Store, run_id: int, dest: Path, keep: list[dict[str, Any]]) -> Bundle:
+def export_run(
+    store: Store, run_id: int, dest: Path, keep: list[dict[str, Any]], **fields: Any
+) -> Bundle:
     """Write run `run_id` of `store` to `dest` (replaced), with the artifacts in `keep` (rows of
-    `store.list_artifacts`, as dicts) copied under files/."""
+    `store.list_artifacts`, as dicts) copied under files/; `fields` (name=…, notes=…) replace
+    the run's own."""
+    unknown = set(fields) - set(RUN_FIELDS)
+    if unknown:
+        raise ValueError(f"not run fields: {sorted(unknown)}")
     run = store.get_run(run_id)
     experiment = store.get_experiment(run.experiment_id).name
     full = store.read_full(run_id)
@@ -73,10 +81,12 @@ def export_run(store: Store, run_id: int, dest: Path, keep: list[dict[str, Any]]
         shutil.copyfile(store.artifact_file(run_id, art["path"]), target)
     fields = {"name": run.name, "experiment": experiment, "task": run.task,
               "method": run.method, "seed": run.seed, "config": run.config,
-              "tags": run.tags, "notes": run.notes}  # fmt: skip
+              "tags": run.tags, "notes": run.notes, **fields}  # fmt: skip
     events = [{"kind": e.kind, "step": e.step, "payload": e.payload}
               for e in store.list_events(run_id)]  # fmt: skip
     manifest = [{k: art[k] for k in ("path", "kind", "step", "metadata")} for art in keep]
+    times = {k: _seconds(getattr(run, k), t0) for k in ("started_at", "ended_at")}
+    fields["started_s"], fields["ended_s"] = times["started_at"], times["ended_at"]
     doc = {"format": FORMAT, "run": fields, "params": store.get_params(run_id),
            "events": events, "artifacts": manifest}  # fmt: skip
     (dest / "run.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
@@ -104,7 +114,8 @@ def read_bundle(root: Path) -> Bundle:
     for i, key in enumerate(keys):
         sel = index == i
         series[key] = (steps[sel], values[sel], walls[sel])
-    bundle = Bundle({k: doc["run"].get(k) for k in RUN_FIELDS}, doc.get("params") or {},
+    fields = (*RUN_FIELDS, "started_s", "ended_s")
+    bundle = Bundle({k: doc["run"].get(k) for k in fields}, doc.get("params") or {},
                     doc.get("events") or [], doc.get("artifacts") or [], series, root)  # fmt: skip
     for art in bundle.artifacts:
         path = bundle.file(art["path"])
@@ -112,3 +123,9 @@ def read_bundle(root: Path) -> Bundle:
         if not path.resolve().is_relative_to((root / "files").resolve()) or not path.is_file():
             raise BundleError(f"{root}: artifact {art['path']!r} is missing from files/")
     return bundle
+
+
+def _seconds(t: datetime | None, t0: float) -> float | None:
+    if t is None:
+        return None
+    return (t if t.tzinfo else t.replace(tzinfo=UTC)).timestamp() - t0

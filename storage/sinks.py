@@ -9,6 +9,7 @@ import json
 import shutil
 import time
 from collections.abc import Callable
+from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -71,8 +72,8 @@ class StoreSink:
     def log_params(self, run_id: int, params: dict) -> None:
         self.store.log_params(run_id, params)
 
-    def set_status(self, run_id: int, status: str) -> None:
-        self.store.set_status(run_id, status)
+    def set_status(self, run_id: int, status: str, ended_at: datetime | None = None) -> None:
+        self.store.set_status(run_id, status, ended_at)
 
     def set_tags(self, run_id: int, tags: list[str]) -> None:
         self.store.update_run(run_id, tags=tags)
@@ -121,7 +122,8 @@ class HttpSink:
         return r
 
     def create_run(self, **fields: Any) -> dict:
-        return self._call("POST", url(protocol.RUNS), json=fields).json()
+        body = {k: v.isoformat() if isinstance(v, datetime) else v for k, v in fields.items()}
+        return self._call("POST", url(protocol.RUNS), json=body).json()
 
     def get_run(self, run_id: int) -> dict:
         return self._call("GET", url(protocol.RUN, run_id=run_id)).json()
@@ -147,8 +149,11 @@ class HttpSink:
     def log_params(self, run_id: int, params: dict) -> None:
         self._call("POST", url(protocol.RUN_PARAMS, run_id=run_id), json={"params": params})
 
-    def set_status(self, run_id: int, status: str) -> None:
-        self._call("PATCH", url(protocol.RUN, run_id=run_id), json={"status": status})
+    def set_status(self, run_id: int, status: str, ended_at: datetime | None = None) -> None:
+        body = {"status": status}
+        if ended_at is not None:
+            body["ended_at"] = ended_at.isoformat()
+        self._call("PATCH", url(protocol.RUN, run_id=run_id), json=body)
 
     def set_tags(self, run_id: int, tags: list[str]) -> None:
         self._call("PATCH", url(protocol.RUN, run_id=run_id), json={"tags": tags})

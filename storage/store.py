@@ -7,6 +7,7 @@ plain entities (storage.entities) at this boundary.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -16,7 +17,7 @@ from sqlalchemy.exc import IntegrityError
 from storage import entities, metrics, models
 from storage.artifacts import ArtifactFiles
 from storage.db import make_engine, make_sessionmaker, normalize_url
-from storage.errors import Conflict, InvalidBatch, NotFound
+from storage.errors import Conflict, InvalidBatch, InvalidField, NotFound
 from storage.models import utcnow
 from storage.params import flatten, param_number, param_text
 from storage.run_filter import has_tag
@@ -116,7 +117,10 @@ class Store:
         task: str | None = None,
         method: str | None = None,
         status: str = "queued",
+        started_at: datetime | None = None,
     ) -> entities.Run:
+        """A new run; `started_at` (an import's original start) defaults to now for a run that
+        is created running."""
         _check_status(status)
         config = dict(config or {})
         # resolved in its own transaction first: nesting it would wait on our own write lock
@@ -136,7 +140,7 @@ class Store:
                 seed=seed,
                 task=task,
                 method=method,
-                started_at=utcnow() if status == "running" else None,
+                started_at=started_at or (utcnow() if status == "running" else None),
             )
             s.add(row)
             s.flush()
@@ -269,18 +273,29 @@ class Store:
             s.flush()
             return [entities.Run.of(r) for r in rows]
 
-    def set_status(self, run_id: int, status: str) -> entities.Run:
+    def set_status(
+        self, run_id: int, status: str, ended_at: datetime | None = None
+    ) -> entities.Run:
+        """Change the status; an ended one stamps ended_at: now, or `ended_at` (an import's
+        original end, which needs an ended status and may not precede the run's start)."""
         _check_status(status)
+        if ended_at is not None and status not in ENDED:
+            raise InvalidField(f"ended_at needs an ended status ({', '.join(ENDED)})", "ended_at")
         with self._write.begin() as s:
             row = _run_row(s, run_id)
+            started = row.started_at
+            if ended_at is not None and started is not None and _aware(ended_at) < _aware(started):
+                raise InvalidField("ended_at is before the run's started_at", "ended_at")
             if row.status != status:
                 row.status = status
                 if status == "running":
                     row.started_at = row.started_at or utcnow()
                     row.ended_at = None
                 elif status in ENDED:
-                    row.ended_at = utcnow()
+                    row.ended_at = ended_at or utcnow()
                 s.add(models.Event(run_id=run_id, kind="status", payload={"status": status}))
+            elif ended_at is not None:
+                row.ended_at = ended_at
             s.flush()
             return entities.Run.of(row)
 
@@ -537,3 +552,8 @@ def _num_or_text(v: Any) -> Any:
             except ValueError:
                 return v
     return v
+
+
+def _aware(t: datetime) -> datetime:
+    """SQLite hands timestamps back without their zone; they are stored in UTC."""
+    return t if t.tzinfo else t.replace(tzinfo=UTC)

@@ -20,6 +20,7 @@ import time
 import uuid
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -124,12 +125,14 @@ class Tracker:
         tags: Sequence[str] = (),
         run_id: int | None = None,
         notes: str | None = None,
+        started_at: datetime | None = None,
     ) -> int:
-        """Create a run, or attach to run `run_id` (a job's run, or one being resumed)."""
+        """Create a run, or attach to run `run_id` (a job's run, or one being resumed);
+        `started_at` (with its zone) is an imported run's original start."""
         if run_id is not None:
             self.run_id = int(self._call(lambda: self.sink.get_run(int(run_id)))["id"])
         else:
-            fields = {
+            fields: dict[str, Any] = {
                 "name": name,
                 "experiment": experiment,
                 "config": dict(config or {}),
@@ -140,6 +143,8 @@ class Tracker:
                 "notes": notes,
                 "status": "running",
             }
+            if started_at is not None:
+                fields["started_at"] = started_at
             self.run_id = int(self._call(lambda: self.sink.create_run(**fields))["id"])
         self._replay_spilled()
         return self.run_id
@@ -172,11 +177,12 @@ class Tracker:
         run = self._need_run()
         self._call(lambda: self.sink.log_params(run, dict(params)))
 
-    def set_status(self, status: str) -> None:
-        """Metrics logged before the status change are stored before it (flush first)."""
+    def set_status(self, status: str, ended_at: datetime | None = None) -> None:
+        """Metrics logged before the status change are stored before it (flush first);
+        `ended_at` (with an ended status) is an imported run's original end."""
         run = self._need_run()
         self.flush()
-        self._call(lambda: self.sink.set_status(run, status))
+        self._call(lambda: self.sink.set_status(run, status, ended_at))
 
     def set_tags(self, tags: Sequence[str]) -> None:
         """Replace the run's tags."""

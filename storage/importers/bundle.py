@@ -18,6 +18,7 @@ from storage.importers.common import (
     already_imported,
     complete,
     one_run,
+    utc,
 )
 from storage.run_bundle import read_bundle
 from storage.tracker import Tracker
@@ -42,14 +43,15 @@ def import_bundle(root: Path, tracker: Tracker, tags: tuple[str, ...] = ()) -> I
     if (before := already_imported(tracker, import_id)) is not None:
         report.skipped.append((name, before))
         return report
+    last = max((float(w[-1]) for _, _, w in bundle.series.values() if len(w)), default=0.0)
+    shift = time.time() - last
+    at = lambda s: utc(shift + s) if isinstance(s, (int, float)) else None  # noqa: E731
     run_id = tracker.start_run(
         name=name, experiment=run["experiment"] or "default", config=run["config"] or {},
         task=run["task"], method=run["method"], seed=run["seed"],
         tags=[*(run["tags"] or []), *(t for t in tags if t not in (run["tags"] or []))],
-        notes=run["notes"],
+        notes=run["notes"], started_at=at(run.get("started_s")),
     )  # fmt: skip
-    last = max((float(w[-1]) for _, _, w in bundle.series.values() if len(w)), default=0.0)
-    shift = time.time() - last
     with one_run(tracker):
         tracker.log_params({**bundle.params, IMPORT_SOURCE: "bundle"})
         points = 0
@@ -66,6 +68,6 @@ def import_bundle(root: Path, tracker: Tracker, tags: tuple[str, ...] = ()) -> I
                 bundle.file(art["path"]), kind=art["kind"], step=art.get("step"),
                 metadata=art.get("metadata") or {}, name=art["path"],
             )  # fmt: skip
-        complete(tracker, import_id, "succeeded")
+        complete(tracker, import_id, "succeeded", at(run.get("ended_s")))
     report.imported.append((name, run_id, points))
     return report

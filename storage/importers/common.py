@@ -50,6 +50,11 @@ def iso(seconds: float | None) -> str | None:
     return datetime.fromtimestamp(seconds, UTC).isoformat() if seconds else None
 
 
+def utc(seconds: float | None) -> datetime | None:
+    """A source's Unix time as the run's started_at / ended_at (None: unknown, so now)."""
+    return datetime.fromtimestamp(seconds, UTC) if seconds else None
+
+
 def present(params: dict) -> dict:
     """The params that have a value (an unknown start time is left out, not stored as null)."""
     return {k: v for k, v in params.items() if v is not None}
@@ -76,8 +81,11 @@ def one_run(tracker: Tracker) -> Iterator[None]:
         raise
 
 
-def complete(tracker: Tracker, import_id: str, status: str) -> None:
-    """End an imported run: its status (which sends its points first), then its import.id, last,
-    so that only a run imported in full is skipped by the next import."""
-    tracker.set_status(status)
+def complete(
+    tracker: Tracker, import_id: str, status: str, ended_at: datetime | None = None
+) -> None:
+    """End an imported run: its status (which sends its points first) and its original end time
+    when the source has one, then its import.id, last, so that only a run imported in full is
+    skipped by the next import."""
+    tracker.set_status(status, ended_at)
     tracker.log_params({IMPORT_ID: import_id})

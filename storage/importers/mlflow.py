@@ -24,6 +24,7 @@ from storage.importers.common import (
     one_run,
     present,
     storable_key,
+    utc,
 )
 from storage.limits import MAX_TAG_LENGTH, MAX_TAGS
 from storage.tracker import Tracker, redact_uri
@@ -99,6 +100,7 @@ def import_mlflow(uri: str, tracker: Tracker, experiments: list[str] | None = No
             run_id = tracker.start_run(
                 name=info.run_name or info.run_id, experiment=exp.name,
                 config=dict(data.params), notes=system.pop(NOTE_TAG, None), tags=[TAG, *tags],
+                started_at=utc(_s(info.start_time)),
             )  # fmt: skip
             with one_run(tracker):
                 tracker.log_params(present({
@@ -116,7 +118,10 @@ def import_mlflow(uri: str, tracker: Tracker, experiments: list[str] | None = No
                         tracker.log_metrics({key: m.value}, max(int(m.step), 0),
                                             wall_time=_s(m.timestamp))  # fmt: skip
                         points += 1
-                complete(tracker, import_id, STATUS.get(info.status, "killed"))
+                # an end before the start (a clock that jumped) would be refused: then "now"
+                ok = info.start_time and info.end_time and info.end_time >= info.start_time
+                ended = utc(_s(info.end_time)) if ok else None
+                complete(tracker, import_id, STATUS.get(info.status, "killed"), ended)
             report.imported.append((name, run_id, points))
     return report
 

@@ -19,6 +19,7 @@ from storage.importers.common import (
     one_run,
     present,
     storable_key,
+    utc,
 )
 from storage.importers.tfevents import EVENT_FILE_MARK, EventLog, read_run_dir
 from storage.tracker import Tracker
@@ -70,7 +71,7 @@ def import_dir(root: Path, tracker: Tracker, experiment: str | None = None) -> I
             report.skipped.append((name, before))
             continue
         run_id = tracker.start_run(name=name, experiment=experiment, config=log.hparams,
-                                   tags=[TAG])  # fmt: skip
+                                   tags=[TAG], started_at=utc(log.first_wall_time))  # fmt: skip
         with one_run(tracker):
             tracker.log_params(present({IMPORT_SOURCE: "tensorboard",
                                         "import.path": str(directory.resolve()),
@@ -84,6 +85,6 @@ def import_dir(root: Path, tracker: Tracker, experiment: str | None = None) -> I
                 for step, value, wall in series:
                     tracker.log_metrics({tag: value}, step, wall_time=wall or None)
                     points += 1
-            complete(tracker, import_id, "succeeded")
+            complete(tracker, import_id, "succeeded", utc(log.last_wall_time))
         report.imported.append((name, run_id, points))
     return report

@@ -24,8 +24,9 @@ def write_mlflow_store(uri: str) -> dict[str, str]:
     sweep = client.create_experiment("alpha-sweep")
     for alpha, status in ((0.001, "FINISHED"), (0.1, "FAILED")):
         run = client.create_run(
-            sweep, run_name=f"alpha-{alpha}", tags={"paper": "", "owner": "ana"}
-        )
+            sweep, run_name=f"alpha-{alpha}", tags={"paper": "", "owner": "ana"},
+            start_time=1_700_000_000_000,
+        )  # fmt: skip
         rid = run.info.run_id
         client.log_param(rid, "alpha", alpha)
         client.log_param(rid, "method", "penalty")
@@ -84,6 +85,9 @@ def test_import_keeps_params_tags_statuses_and_histories(
     assert params["import.id"] == f"mlflow:{source['alpha-0.001']}"
     assert params["import.status"] == "FINISHED"
     assert params["import.end_time"].startswith("2023-11-14T22:15:00")
+    # the run's own times are MLflow's: the Runs page sorts and the run page shows durations by them
+    assert done.started_at.isoformat().startswith("2023-11-14T22:13:20")
+    assert (done.ended_at - done.started_at).total_seconds() == 100
     series = store.read_full(done.id)["eval/reward"]
     assert series.steps.tolist() == [0, 100, 200]
     assert series.values.tolist() == pytest.approx([0.001, 0.301, 0.601])

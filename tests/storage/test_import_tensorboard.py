@@ -61,6 +61,8 @@ def test_import_makes_one_run_per_directory_with_its_hparams(
     assert (params["lr"], params["optimizer"], params["layers"]) == ("0.01", "adam", "3.0")
     assert params["import.source"] == "tensorboard"
     assert params["import.first_event"].startswith("2023-11-14T22:13:20")
+    assert run.started_at.isoformat().startswith("2023-11-14T22:13:20")  # the first event's time
+    assert run.ended_at.isoformat()[:19] == params["import.last_event"][:19]  # the last event's
     full = store.read_full(run.id)
     assert full["eval/reward"].steps.tolist() == [0, 10, 20, 30, 40]
     assert full["eval/reward"].values.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]

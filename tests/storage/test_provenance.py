@@ -54,13 +54,15 @@ def test_outside_a_checkout_there_is_no_commit(tmp_path: Path) -> None:
 
 def test_process_usage_sees_this_process_work_and_hold_memory() -> None:
     usage = ProcessUsage()
-    t = time.perf_counter()
-    while time.perf_counter() - t < 0.3:  # busy: about one core's worth
+    t, cpu = time.monotonic(), time.process_time()
+    while time.process_time() - cpu < 0.3:  # 0.3 s of this process's CPU, however loaded the box
         sum(range(1000))
     held = bytearray(64 * 2**20)  # 64 MiB touched
     held[::4096] = b"x" * len(held[::4096])
     got = usage.sample()
-    assert 30 < got["sys/cpu_percent"] <= 110
+    # the share of a core it used, as the OS counted it (a busy machine lowers it, not to 0)
+    used = 100.0 * (time.process_time() - cpu) / (time.monotonic() - t)
+    assert got["sys/cpu_percent"] == pytest.approx(used, rel=0.2, abs=5.0) and used > 1
     assert got["sys/rss_mb"] > 64
     del held
 

@@ -69,6 +69,11 @@ def test_export_then_import_keeps_the_run(source, db_url: str, tmp_path: Path) -
         assert (run.status, run.task, run.method, run.seed) == (
             "succeeded", "cheetah-velocity", "constrained", 0)  # fmt: skip
         assert run.tags == ["paper", "demo"] and run.notes == "trained for the demo"
+        # its duration as it was (the times shifted to the import, as the points are)
+        was = src.get_run(run_id)
+        assert (run.ended_at - run.started_at).total_seconds() == pytest.approx(
+            (was.ended_at - was.started_at).total_seconds(), abs=1e-3
+        )
         assert run.config["target_range"] == [0.5, 2.0]
         params = dest.get_params(new_id)
         assert params["alpha"] == src.get_params(run_id)["alpha"] == "0.1"

@@ -18,7 +18,9 @@ from backend.api.schemas.runs import (
     RunUpdate,
 )
 from storage import Store
+from storage.errors import InvalidField
 from storage.protocol import RUN, RUN_PARAMS, RUNS
+from storage.store import ENDED
 
 router = APIRouter(tags=["runs"])  # paths: storage/protocol.py, which the tracker calls
 
@@ -61,9 +63,11 @@ def get_run(run_id: IdPath, store: StoreDep) -> RunDetail:
 @router.patch(RUN)
 def update_run(run_id: IdPath, body: RunUpdate, store: StoreDep) -> RunDetail:
     """Change a run's name, tags, notes or status, or archive / restore it."""
+    if body.ended_at is not None and body.status not in ENDED:  # refused before any change
+        raise InvalidField(f"ended_at needs an ended status ({', '.join(ENDED)})", "ended_at")
     store.update_run(run_id, tags=body.tags, notes=body.notes, name=body.name)
     if body.status is not None:
-        store.set_status(run_id, body.status)
+        store.set_status(run_id, body.status, body.ended_at)
     if body.archived is not None:
         store.set_archived([run_id], body.archived)
     return run_detail(store, run_id)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, StrictBool
 
 from backend.api.bounds import Config, Tags, int_bounds, text_bounds
 from backend.api.schemas.metrics import MetricSummary
@@ -25,6 +25,9 @@ class RunCreate(BaseModel):
     task: Annotated[str, text_bounds("runs.task")] | None = None
     method: Annotated[str, text_bounds("runs.method")] | None = None
     status: RunStatus = "queued"
+    started_at: AwareDatetime | None = None
+    """when the run started, with its zone (an imported run's original start); default: now,
+    for a run created running"""
 
 
 class RunUpdate(BaseModel):
@@ -34,6 +37,9 @@ class RunUpdate(BaseModel):
     tags: Tags | None = None
     notes: Annotated[str, text_bounds()] | None = None
     status: RunStatus | None = None
+    ended_at: AwareDatetime | None = None
+    """with an ended status: when the run ended, with its zone (an import's original end);
+    default: now"""
     archived: StrictBool | None = None
     """true hides the run from lists (GET /api/runs?archived=include shows it); false restores"""
 

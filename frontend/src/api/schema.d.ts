@@ -1223,6 +1223,8 @@ export interface components {
             notes?: string | null;
             /** Seed */
             seed?: number | null;
+            /** Started At */
+            started_at?: string | null;
             /**
              * Status
              * @default queued
@@ -1353,6 +1355,8 @@ export interface components {
         RunUpdate: {
             /** Archived */
             archived?: boolean | null;
+            /** Ended At */
+            ended_at?: string | null;
             /** Name */
             name?: string | null;
             /** Notes */

@@ -187,3 +187,24 @@ def test_archived_takes_only_a_boolean(client: TestClient, make_run: MakeRun) ->
     for bad in (0, 1, "yes", "true"):  # found by the fuzzer: 0 was taken as false
         r = client.patch(f"/api/runs/{run['id']}", json={"archived": bad})
         assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "archived"]
+
+
+def test_an_imported_run_keeps_its_own_start_and_end(client: TestClient) -> None:
+    r = client.post("/api/runs", json={"name": "old", "status": "running",
+                                       "started_at": "2023-11-14T22:13:20+00:00"})  # fmt: skip
+    assert r.status_code == 201 and r.json()["started_at"].startswith("2023-11-14T22:13:20")
+    run = r.json()["id"]
+    for body, says in [
+        ({"ended_at": "2023-11-14T22:15:00Z"}, "ended_at needs an ended status"),
+        ({"status": "running", "ended_at": "2023-11-14T22:15:00Z"}, "needs an ended status"),
+        ({"status": "succeeded", "ended_at": "2023-11-14T22:00:00Z"}, "before the run's started_at"),
+    ]:  # fmt: skip
+        bad = client.patch(f"/api/runs/{run}", json=body)
+        assert bad.status_code == 422, body
+        (err,) = bad.json()["detail"]
+        assert err["loc"] == ["body", "ended_at"] and says in err["msg"]
+    assert client.get(f"/api/runs/{run}").json()["status"] == "running"  # nothing changed
+    r = client.patch(f"/api/runs/{run}", json={"status": "succeeded", "ended_at": "2023-11-14T22:15:00Z"})  # fmt: skip
+    assert r.status_code == 200 and r.json()["ended_at"].startswith("2023-11-14T22:15:00")
+    naive = client.post("/api/runs", json={"started_at": "2023-11-14T22:13:20"})
+    assert naive.status_code == 422 and naive.json()["detail"][0]["loc"] == ["body", "started_at"]
