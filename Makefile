@@ -8,7 +8,7 @@ NPM ?= npm
 # An empty store gets the committed demo run first (results/demo/), so the dashboard opens on a
 # real run (the store serve opens: .env, ANYCOST_DATABASE_URL / ANYCOST_DATA_DIR, ./data).
 run: setup frontend
-	$(UV) run anycost import-demo --if-empty
+	-$(UV) run anycost import-demo --if-empty  # a failed import (said in one line) still serves
 	$(UV) run anycost serve
 
 # One pytest worker per core (pytest-xdist): most tests wait on a subprocess (a server, a trainer,
