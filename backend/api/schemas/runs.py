@@ -4,10 +4,22 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, StrictBool
+from pydantic import AwareDatetime, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
 
 from backend.api.bounds import Config, Tags, int_bounds, text_bounds
 from backend.api.schemas.metrics import MetricSummary
+
+
+def _iso_text(value: Any) -> Any:
+    # pydantic also takes a number as Unix seconds; the schema says ISO 8601 text (the fuzzer
+    # sent 0 and it was accepted)
+    if not isinstance(value, str):
+        raise ValueError("an ISO 8601 date-time with its zone, e.g. 2023-11-14T22:13:20Z")
+    return value
+
+
+IsoTime = Annotated[AwareDatetime, BeforeValidator(_iso_text)]
+"""an ISO 8601 date-time with its zone"""
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "killed"]
 
@@ -25,7 +37,7 @@ class RunCreate(BaseModel):
     task: Annotated[str, text_bounds("runs.task")] | None = None
     method: Annotated[str, text_bounds("runs.method")] | None = None
     status: RunStatus = "queued"
-    started_at: AwareDatetime | None = None
+    started_at: IsoTime | None = None
     """when the run started, with its zone (an imported run's original start); default: now,
     for a run created running"""
 
@@ -37,7 +49,7 @@ class RunUpdate(BaseModel):
     tags: Tags | None = None
     notes: Annotated[str, text_bounds()] | None = None
     status: RunStatus | None = None
-    ended_at: AwareDatetime | None = None
+    ended_at: IsoTime | None = None
     """with an ended status: when the run ended, with its zone (an import's original end);
     default: now"""
     archived: StrictBool | None = None

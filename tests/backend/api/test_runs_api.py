@@ -206,5 +206,8 @@ def test_an_imported_run_keeps_its_own_start_and_end(client: TestClient) -> None
     assert client.get(f"/api/runs/{run}").json()["status"] == "running"  # nothing changed
     r = client.patch(f"/api/runs/{run}", json={"status": "succeeded", "ended_at": "2023-11-14T22:15:00Z"})  # fmt: skip
     assert r.status_code == 200 and r.json()["ended_at"].startswith("2023-11-14T22:15:00")
-    naive = client.post("/api/runs", json={"started_at": "2023-11-14T22:13:20"})
-    assert naive.status_code == 422 and naive.json()["detail"][0]["loc"] == ["body", "started_at"]
+    for bad in ("2023-11-14T22:13:20", 0, 1_700_000_000):  # no zone; numbers (the fuzzer found 0)
+        r = client.post("/api/runs", json={"started_at": bad})
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "started_at"], bad
+        r = client.patch(f"/api/runs/{run}", json={"status": "failed", "ended_at": bad})
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "ended_at"], bad
