@@ -86,6 +86,13 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "scheduled+replay50k": ("the scheduled preset with a replay of 50k transitions (the "
                             "swing-up era's data evicted once it balances)",
                             [*OLD_MEAN, "--replay-size", "50000"]),
+    # λ' on its own, slower timescale (two-timescale descent–ascent): at the preset's critic_lr
+    # 1e-3 λ'(s) crosses its box in a few hundred updates, so the cost is either ignored (λ'_max)
+    # or all that counts (λ'_min) and the policy chases the switch.
+    "scheduled+lambda_lr_1e-4": ("the scheduled preset with λ' stepped at 1e-4 (Table IV's critic "
+                                 "rate), Q heads at 1e-3", ["--lambda-lr", "0.0001"]),
+    "scheduled+lambda_lr_1e-5": ("the scheduled preset with λ' stepped at 1e-5, 30× slower than the "
+                                 "policy", ["--lambda-lr", "0.00001"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 

@@ -238,6 +238,11 @@ class TrainConfig(BaseModel):
     """Adam learning rate of the policy"""
     critic_lr: float = Field(1e-4, gt=0, le=1)
     """Adam learning rate of the critic (Q heads and λ')"""
+    lambda_lr: float | None = Field(None, gt=0, le=1)
+    """Adam learning rate of λ''s own layers (None: critic_lr, one optimiser as Table IV). The
+    multiplier of a Lagrangian should move on the slowest timescale (two-timescale descent–ascent:
+    the policy adapts to a λ that is nearly fixed). At cartpole's critic_lr 1e-3, λ'(s) crosses
+    [λ'_min, λ'_max] in a few hundred updates and sits at one clamp or the other (issue 14)"""
     dual_lr: float = Field(1e-2, gt=0, le=1)
     """learning rate of the MPO duals (temperature: Adam; KL duals: log-space steps)"""
     beta: float = Field(1.0, ge=0, le=1e6)

@@ -237,7 +237,13 @@ class Learner:
         # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
-        self.critic_opt = FusedAdam(self.critic.parameters(), lr=cfg.critic_lr)
+        # λ' in its own optimiser only when its rate differs: with one optimiser a run is the
+        # same, update for update, as before the option existed.
+        lambda_params = self.critic.lambda_parameters() if cfg.lambda_lr is not None else []
+        own = {id(p) for p in lambda_params}
+        rest = [p for p in self.critic.parameters() if id(p) not in own]
+        self.critic_opt = FusedAdam(rest, lr=cfg.critic_lr)
+        self.lambda_opt = FusedAdam(lambda_params, lr=cfg.lambda_lr) if lambda_params else None
         self.dual_opt = FusedAdam(self.duals.parameters(), lr=cfg.dual_lr)
         self.updates = 0
         self.has_goal = goal_size > 0
@@ -301,21 +307,24 @@ class Learner:
     ) -> None:
         """Gradient steps on the critic (line 10), the policy (line 12) and the temperatures,
         gradients clipped; then the temperatures projected into their bounds."""
+        critic_opts = (self.critic_opt,) + ((self.lambda_opt,) if self.lambda_opt else ())
         steps = (
-            (loss_critic, self.critic_opt, self._critic_params),
-            (loss_policy, self.policy_opt, self._policy_params),
-            (loss_temperature, self.dual_opt, None),
+            (loss_critic, critic_opts, self._critic_params),
+            (loss_policy, (self.policy_opt,), self._policy_params),
+            (loss_temperature, (self.dual_opt,), None),
         )
-        for _, opt, _ in steps:
-            opt.zero_grad(set_to_none=True)
+        for _, opts, _ in steps:
+            for opt in opts:
+                opt.zero_grad(set_to_none=True)
         if not self.plain:  # one backward pass: the three losses share no parameters
             torch.autograd.backward([loss for loss, _, _ in steps])
-        for loss, opt, params in steps:
+        for loss, opts, params in steps:
             if self.plain:  # each loss's backward after the step before it
                 loss.backward()
-            if params is not None:
+            if params is not None:  # the critic's norm is clipped over all of it, λ' included
                 torch.nn.utils.clip_grad_norm_(params, self.cfg.grad_clip)
-            opt.step()
+            for opt in opts:
+                opt.step()
         self.duals.project_temperatures_()
 
     def _metrics(self, aux: dict[str, Any]) -> dict[str, float]:
@@ -386,15 +395,23 @@ class Learner:
             "policy_opt": self.policy_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
             "dual_opt": self.dual_opt.state_dict(),
+            **({"lambda_opt": self.lambda_opt.state_dict()} if self.lambda_opt else {}),
             "duals": {k: v.cpu() for k, v in self.duals.state_dict().items()},
             "updates": self.updates,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        if (self.lambda_opt is None) != ("lambda_opt" not in state):
+            raise ValueError(
+                "lambda_lr: the checkpoint's run and this one differ in whether λ' "
+                "has its own optimiser; resume with the checkpoint's lambda_lr"
+            )
         for name in ("policy", "critic", "target_policy", "target_critic"):
             getattr(self, name).load_state_dict(state[name])
         for name in ("policy_opt", "critic_opt", "dual_opt"):
             getattr(self, name).load_state_dict(state[name])
+        if self.lambda_opt is not None:
+            self.lambda_opt.load_state_dict(state["lambda_opt"])
         self.duals.load_state_dict(state["duals"])
         self.updates = int(state["updates"])
 

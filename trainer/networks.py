@@ -162,6 +162,12 @@ class Critic(nn.Module):
         """Q for N actions per state: x [..., D], actions [N, ..., A] -> [N, ..., 1 + n_costs]."""
         return self.q_from_features(self.state_features(x).unsqueeze(0), actions)
 
+    def lambda_parameters(self) -> list[nn.Parameter]:
+        """λ''s own parameters (its torso and head, or the global scalar): what ``lambda_lr``
+        steps; the shared first layer φ stays with the Q heads."""
+        own = [*self.lam_torso.parameters(), *self.lam_head.parameters()]
+        return own + ([self.global_lambda] if self.global_lambda is not None else [])
+
     def lambda_raw(self, x: torch.Tensor, feat: torch.Tensor | None = None) -> torch.Tensor:
         """Unclamped λ'(s[, z]), shape [...]; the caller projects it into [λ'_min, λ'_max]."""
         if self.global_lambda is not None:

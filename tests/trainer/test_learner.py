@@ -48,13 +48,17 @@ VARIANTS = {
         retrace=None, cost_loss_weight=None, cost_scale=10.0, exact_immediate_cost=True
     ),
     "exact-cost-retrace": dict(exact_immediate_cost=True),
+    # λ' in its own optimiser at its own rate
+    "lambda-lr": dict(lambda_lr=1e-4),
 }
 
 
 def _sgd(L: Learner) -> None:
     # Plain SGD on both sides: the test is about the gradients, and Adam would turn last-bit
     # differences of near-zero gradients into full-size steps.
-    L.critic_opt = torch.optim.SGD(L.critic.parameters(), lr=1e-2)
+    L.critic_opt = torch.optim.SGD(L.critic_opt.params, lr=1e-2)
+    if L.lambda_opt is not None:  # λ' at its own rate (lambda_lr), as the FusedAdam pair has it
+        L.lambda_opt = torch.optim.SGD(L.lambda_opt.params, lr=1e-3)
     L.policy_opt = torch.optim.SGD(L.policy.parameters(), lr=1e-2)
     L.dual_opt = torch.optim.SGD(L.duals.parameters(), lr=1e-2)
 
