@@ -13,12 +13,22 @@ Workload: 50 runs × 4 metrics × 10,000 points each (2M points), written throug
   live_latency_p95_ms  p95 over LIVE_POINTS points of the delay from the POST that stores a point
                        of an open run page's metric to the chart drawing that step.
 
+Peer (same machine, same Chromium, same run): MLflow's UI on the first --peer-runs of these runs
+(the same series, logged by MLflow's own client with log_batch into its SQLite store; 10 runs by
+default, a seed comparison's size, because MLflow's ingest of 40k points a run takes seconds):
+
+  mlflow_chart_ms      navigation to the experiment's chart view → a chart for each of the 4
+                       metrics drawn with a line for every run. Median of REPEATS page loads.
+  peer_compare_ms      anycost's Compare on the same runs and metrics (the ratio's denominator).
+  chart_ratio_mlflow_over_anycost  mlflow_chart_ms / peer_compare_ms.
+
 The page is instrumented through the chart code's `window.__anycostDrawn(title, lastX, n)` hook
 (frontend/src/charts/timeseries.ts), called after every uPlot draw. Clocks: performance.now()
 for render (navigation start is 0), Date.now() vs time.time() for live (one machine, one clock).
 
-Run: `uv run python bench/dashboard.py` (needs `npm run build` in frontend/ and /usr/bin/chromium).
-Last line: JSON with render_ms and live_latency_p95_ms (targets: both < 1000).
+Run: `uv run python bench/dashboard.py [--peer-runs 10] [--no-peer]` (needs `npm run build` in
+frontend/ and /usr/bin/chromium; the peer's venv is made on the first run, bench/mlflow_peer.py).
+Last line: JSON with render_ms and live_latency_p95_ms (targets: both < 1000) and the peer's.
 """
 
 from __future__ import annotations
@@ -34,7 +44,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
-from harness import ServerProcess  # bench/ is on sys.path when this file runs as a script
+from dashboard_peer import measure_mlflow_charts  # bench/ is on sys.path when run as a script
+from harness import ServerProcess
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
@@ -62,30 +73,40 @@ def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def seed(api: httpx.Client) -> list[int]:
-    """RUNS runs (METHODS × seeds), each with KEYS × POINTS points; the last one stays running."""
+def workload() -> list[dict]:
+    """RUNS runs (METHODS × seeds), each with KEYS × POINTS points; the last one stays running.
+    Deterministic: the peer is given the same series."""
     rng = np.random.default_rng(0)
     steps = (np.arange(POINTS) * STRIDE).tolist()
     now = time.time()
     wall = (now - 3600 + np.arange(POINTS) * 0.36).tolist()
-    ids = []
+    runs = []
     for i in range(RUNS):
         method, s = METHODS[i % len(METHODS)], i // len(METHODS)
-        cfg = {"task": "cartpole-swingup", "method": method, "seed": s, "steps": POINTS * STRIDE}
-        status = "running" if i == RUNS - 1 else "succeeded"
-        body = {"name": f"bench-{method}-s{s}", "task": cfg["task"], "method": method, "seed": s,
-                "config": cfg, "status": status}  # fmt: skip
-        run = api.post("/api/runs", json=body)
-        run.raise_for_status()
-        rid = run.json()["id"]
         t = np.linspace(0, 1, POINTS)
         series = {}
         for k, key in enumerate(KEYS):
             y = (1 - np.exp(-4 * t)) * (0.5 + 0.1 * k) + rng.normal(0, 0.05, POINTS)
             series[key] = {"step": steps, "value": y.tolist(), "wall_time": wall}
+        runs.append({"name": f"bench-{method}-s{s}", "method": method, "seed": s,
+                     "status": "running" if i == RUNS - 1 else "succeeded", "series": series})  # fmt: skip
+    return runs
+
+
+def seed(api: httpx.Client, runs: list[dict]) -> list[int]:
+    """The workload's runs written through the REST API; their ids."""
+    ids = []
+    for r in runs:
+        cfg = {"task": "cartpole-swingup", "method": r["method"], "seed": r["seed"],
+               "steps": POINTS * STRIDE}  # fmt: skip
+        body = {"name": r["name"], "task": cfg["task"], "method": r["method"], "seed": r["seed"],
+                "config": cfg, "status": r["status"]}  # fmt: skip
+        run = api.post("/api/runs", json=body)
+        run.raise_for_status()
+        rid = run.json()["id"]
         res = api.post(
             f"/api/runs/{rid}/metrics",
-            content=orjson.dumps(series),
+            content=orjson.dumps(r["series"]),
             headers={"Content-Type": "application/json"},
         )
         res.raise_for_status()
@@ -136,7 +157,13 @@ def live_latencies(page, api: httpx.Client, url: str, run_id: int, key: str) -> 
 
 
 def main() -> int:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--peer-runs", type=int, default=10, help="runs the MLflow peer is given")
+    ap.add_argument("--no-peer", action="store_true", help="measure anycost only")
+    a = ap.parse_args()
+    if not 1 <= a.peer_runs <= RUNS:
+        print(f"bench/dashboard.py: --peer-runs must be in 1 … {RUNS}", file=sys.stderr)
+        return 2
     from playwright.sync_api import sync_playwright
 
     if not (REPO / "frontend" / "dist" / "index.html").is_file():
@@ -150,7 +177,8 @@ def main() -> int:
         try:
             with httpx.Client(base_url=url, timeout=120) as api:
                 t = time.monotonic()
-                ids = seed(api)
+                runs = workload()
+                ids = seed(api, runs)
                 log(
                     f"seeded {RUNS} runs × {len(KEYS)} × {POINTS} points in {time.monotonic() - t:.1f}s"
                 )
@@ -167,6 +195,11 @@ def main() -> int:
                     log(f"compare render ms: first launch {first_launch:.0f}, then {[round(r) for r in renders]}")  # fmt: skip
                     run_renders = [render_time(page, run_page, KEYS) for _ in range(REPEATS)]
                     log(f"run page render ms: {[round(r) for r in run_renders]}")
+                    few = ids[: a.peer_runs]  # what the peer is given
+                    compare_few = (
+                        f"{url}/compare?ids={','.join(map(str, few))}&keys={','.join(KEYS)}"
+                    )
+                    peer_compare = [render_time(page, compare_few, KEYS) for _ in range(REPEATS)]
                     lat = live_latencies(page, api, run_page, ids[-1], KEYS[0])
                     # Cold series cache: the server restarts (same data and port) and the user
                     # comes from the Runs table to Compare, as after "select all → Compare".
@@ -181,6 +214,11 @@ def main() -> int:
                     )
                     cold = render_time(page, compare, KEYS)
                     log(f"compare render ms after a server restart (cold series cache): {cold:.0f}")
+                    peer = {}
+                    if not a.no_peer:
+                        work = Path(tmp) / "mlflow"
+                        peer = measure_mlflow_charts(browser, work, runs[: a.peer_runs], KEYS,
+                                                     REPEATS, log)  # fmt: skip
                     browser.close()
         finally:
             server.stop(grace=30)
@@ -198,6 +236,13 @@ def main() -> int:
         "live_latency_p95_ms": round(p95, 1),
         "live_samples": len(lat),
     }
+    if peer:
+        result["peer_runs"] = a.peer_runs
+        result["peer_compare_ms"] = round(statistics.median(peer_compare), 1)
+        result.update(peer)
+        result["chart_ratio_mlflow_over_anycost"] = round(
+            peer["mlflow_chart_ms"] / result["peer_compare_ms"], 2
+        )
     print(json.dumps(result))
     return 0
 
