@@ -211,13 +211,8 @@ def main() -> None:
     start = time.time()
     from ablation_report import write_report  # the tabulation, in its own file
 
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(todo)
+    with book.trained(todo, report_only=a.report):
         write_report(book, HERE, command, time.time() - start, VARIANTS, READINGS)
-    finally:
-        book.close()
 
 
 if __name__ == "__main__":

@@ -175,14 +175,9 @@ def main() -> None:
     todo = specs(a.variants, a.steps, a.seeds, a.eval_every, a.target, a.first_seed)
     command = "uv run python results/cheetah_screen.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(todo)
+    with book.trained(todo, report_only=a.report):
         write_report(book, command, a.target)
         print(f"wall time {time.time() - start:.0f} s")
-    finally:
-        book.close()
 
 
 if __name__ == "__main__":

@@ -146,10 +146,7 @@ def main() -> None:
     todo = specs(a.target, a.steps, a.seeds, a.eval_every, a.first_seed)
     command = "uv run python results/fig4_cheetah.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(todo)
+    with book.trained(todo, report_only=a.report):
         ran = book.runs(todo)
         runs = []
         for spec in todo:
@@ -166,8 +163,6 @@ def main() -> None:
         draw(res, HERE / "fig4_cheetah.png")
         write_markdown(HERE / "fig4_cheetah.md", markdown(res))
         print(markdown(res))
-    finally:
-        book.close()
 
 
 if __name__ == "__main__":

@@ -24,6 +24,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -272,6 +274,19 @@ class RunBook:
                             print(f"job {job['id']} ({s['name']}): {job['state']}", flush=True)
                 return
             time.sleep(self.poll_s)
+
+    @contextmanager
+    def trained(self, specs: list[RunSpec], report_only: bool) -> Iterator[RunBook]:
+        """The book open, with every run of ``specs`` trained first (unless ``report_only``:
+        tabulate what is stored), closed after the caller's tabulation; every result script's
+        frame."""
+        try:
+            self.open(run_jobs=not report_only)
+            if not report_only:
+                self.run_all(specs)
+            yield self
+        finally:
+            self.close()
 
     def run_all(self, specs: list[RunSpec]) -> None:
         """Submit what is missing and wait for every run; Ctrl-C/SIGTERM stop the wait (and the

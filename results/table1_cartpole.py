@@ -337,16 +337,11 @@ def main() -> None:
     )
     command = "uv run python results/table1_cartpole.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(all_specs)
+    with book.trained(all_specs, report_only=a.report):
         if not book.runs(all_specs):
             print(f"no runs of these columns on {book.url} yet: nothing tabulated", file=sys.stderr)
             return
         res = report(book, all_specs, command, time.time() - start)
-    finally:
-        book.close()
     previous = HERE / f"{a.out}.json"
     old = json.loads(previous.read_text()) if a.report and previous.exists() else {}
     if old.get("target_steps") == res["target_steps"]:

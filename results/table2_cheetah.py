@@ -166,16 +166,11 @@ def main() -> None:
     todo = specs(a.targets, a.alphas, a.steps, a.seeds, a.eval_every, a.first_seed)
     command = "uv run python results/table2_cheetah.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(todo)
+    with book.trained(todo, report_only=a.report):
         res = report(book, todo, command, time.time() - start)
         (HERE / "table2_cheetah.json").write_text(json.dumps(res, indent=1) + "\n")
         write_markdown(HERE / "table2_cheetah.md", markdown(res, a.steps))
         print(markdown(res, a.steps))
-    finally:
-        book.close()
 
 
 if __name__ == "__main__":

@@ -108,18 +108,13 @@ def main() -> None:
                  a.first_seed)  # fmt: skip
     command = "uv run python results/table3_cheetah.py " + shlex.join(sys.argv[1:])
     start = time.time()
-    try:
-        book.open(run_jobs=not a.report)
-        if not a.report:
-            book.run_all(todo)
+    with book.trained(todo, report_only=a.report):
         targets = row_targets(lo, hi, a.grid, a.outside)
         res = report(book, todo, targets, command, time.time() - start)
         text = markdown(res, a.steps, TITLE, ABOUT)
         (HERE / "table3_cheetah.json").write_text(json.dumps(res, indent=1) + "\n")
         write_markdown(HERE / "table3_cheetah.md", text)
         print(text)
-    finally:
-        book.close()
 
 
 if __name__ == "__main__":
