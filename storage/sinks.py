@@ -47,8 +47,8 @@ class StoreSink:
     def get_run(self, run_id: int) -> dict:
         return self.store.get_run(run_id).to_dict()
 
-    def find_runs(self, filter: str) -> list[dict]:
-        runs, _ = self.store.list_runs(filter=filter, archived="include", limit=10_000)
+    def find_runs(self, filter: str, limit: int = 10_000) -> list[dict]:
+        runs, _ = self.store.list_runs(filter=filter, archived="include", limit=limit)
         return [r.to_dict() for r in runs]
 
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:
@@ -128,8 +128,8 @@ class HttpSink:
     def get_run(self, run_id: int) -> dict:
         return self._call("GET", url(protocol.RUN, run_id=run_id)).json()
 
-    def find_runs(self, filter: str) -> list[dict]:
-        query = {"filter": filter, "archived": "include", "limit": 10_000}
+    def find_runs(self, filter: str, limit: int = 10_000) -> list[dict]:
+        query = {"filter": filter, "archived": "include", "limit": limit}
         return self._call("GET", url(protocol.RUNS), params=query).json()["data"]
 
     def write_batch(self, run_id: int, points: dict, batch_id: str) -> int:

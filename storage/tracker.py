@@ -149,9 +149,10 @@ class Tracker:
         self._replay_spilled()
         return self.run_id
 
-    def find_runs(self, filter: str) -> list[dict]:
-        """Runs matching the filter language (storage/run_filter.py), archived ones too."""
-        return self._call(lambda: self.sink.find_runs(filter))
+    def find_runs(self, filter: str, limit: int = 10_000) -> list[dict]:
+        """Up to ``limit`` runs matching the filter language (storage/run_filter.py), archived
+        ones too, newest first."""
+        return self._call(lambda: self.sink.find_runs(filter, limit))
 
     def _need_run(self) -> int:
         if self.run_id is None:

@@ -54,7 +54,7 @@ def import_demo_command(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise CliError(f"--to: {e}") from None
     try:
-        if args.if_empty and tracker.find_runs("id > 0"):
+        if args.if_empty and tracker.find_runs("id > 0", limit=1):
             print("the store has runs: no demo imported (without --if-empty it is)", flush=True)
             return 0
         report = import_bundle(args.bundle, tracker, tags=(DEMO_TAG,))
