@@ -17,13 +17,14 @@ from __future__ import annotations
 import json
 import shutil
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from storage.store import Store
+from storage.utc import as_utc
 
 FORMAT = "anycost-run-bundle/1"
 RUN_FIELDS = ("name", "experiment", "task", "method", "seed", "config", "tags", "notes")
@@ -128,4 +129,4 @@ def read_bundle(root: Path) -> Bundle:
 def _seconds(t: datetime | None, t0: float) -> float | None:
     if t is None:
         return None
-    return (t if t.tzinfo else t.replace(tzinfo=UTC)).timestamp() - t0
+    return as_utc(t).timestamp() - t0

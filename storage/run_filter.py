@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import ColumnElement, String, and_, exists, false, func, not_, or_, select
@@ -36,6 +36,7 @@ from sqlalchemy.sql.functions import FunctionElement
 from storage import models
 from storage.errors import StorageError
 from storage.params import param_number, param_text
+from storage.utc import as_utc
 
 MAX_FILTER_CHARS = 2000
 MAX_DEPTH = 32  # nesting of parentheses and `not`: a deeper one is refused, not a RecursionError
@@ -310,7 +311,7 @@ def _time(c: Compare) -> datetime:
             c.value_column,
         ) from None
     # in UTC: SQLite stores the wall clock of the value as given, dropping its offset
-    return t.astimezone(UTC) if t.tzinfo else t.replace(tzinfo=UTC)
+    return as_utc(t)
 
 
 def _column(c: Compare) -> ColumnElement[bool]:

@@ -7,7 +7,7 @@ plain entities (storage.entities) at this boundary.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from datetime import UTC, datetime
+from datetime import datetime
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -24,6 +24,7 @@ from storage.run_filter import has_tag
 from storage.run_filter import where as filter_where
 from storage.series import MAX_STEP, parse_points
 from storage.series_cache import SeriesCache
+from storage.utc import as_utc
 
 # killed: a script's run stopped by SIGTERM or Ctrl-C (storage/client.py); a trainer's is cancelled
 RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled", "killed")
@@ -284,7 +285,7 @@ class Store:
         with self._write.begin() as s:
             row = _run_row(s, run_id)
             started = row.started_at
-            if ended_at is not None and started is not None and _aware(ended_at) < _aware(started):
+            if ended_at is not None and started is not None and as_utc(ended_at) < as_utc(started):
                 raise InvalidField("ended_at is before the run's started_at", "ended_at")
             if row.status != status:
                 row.status = status
@@ -552,8 +553,3 @@ def _num_or_text(v: Any) -> Any:
             except ValueError:
                 return v
     return v
-
-
-def _aware(t: datetime) -> datetime:
-    """SQLite hands timestamps back without their zone; they are stored in UTC."""
-    return t if t.tzinfo else t.replace(tzinfo=UTC)
