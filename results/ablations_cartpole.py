@@ -93,6 +93,17 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                  "rate), Q heads at 1e-3", ["--lambda-lr", "0.0001"]),
     "scheduled+lambda_lr_1e-5": ("the scheduled preset with λ' stepped at 1e-5, 30× slower than the "
                                  "policy", ["--lambda-lr", "0.00001"]),
+    # The collapse after learning (hypothesis 0): in both lambda_lr runs the M-step's mean KL
+    # rose as σ fell (0.006 at σ 0.45 to 0.065 at σ 0.1) and α_μ climbed from its floor 0.01 to
+    # 10⁵ just where the reward fell (80k, 90k): the mean moves by Adam's step, not by ε_μ.
+    "scheduled+policy_lr_3e-5_at_50k": ("the scheduled preset with the policy's learning rate "
+                                        "3e-4 → 3e-5 at env step 50k",
+                                        ["--policy-lr-final", "0.00003", "--policy-lr-after",
+                                         "50000"]),
+    "scheduled+policy_lr_1e-4_at_40k": ("the scheduled preset with the policy's learning rate "
+                                        "3e-4 → 1e-4 at env step 40k",
+                                        ["--policy-lr-final", "0.0001", "--policy-lr-after",
+                                         "40000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 

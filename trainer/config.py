@@ -236,6 +236,13 @@ class TrainConfig(BaseModel):
     """discount γ"""
     policy_lr: float = Field(1e-5, gt=0, le=1)
     """Adam learning rate of the policy"""
+    policy_lr_final: float | None = Field(None, gt=0, le=1)
+    """policy learning rate from env step policy_lr_after on (None: policy_lr throughout). Adam
+    moves each weight by about the learning rate per update whatever the gradient, so the mean
+    moves a fixed distance per KL-reference period; as σ falls that distance is a growing KL
+    (∝ 1/σ²), past ε_μ, and α_μ climbs until the policy stops learning (issue 14)"""
+    policy_lr_after: int = Field(0, ge=0, le=MAX_STEPS)
+    """env step at which the policy's learning rate changes from policy_lr to policy_lr_final"""
     critic_lr: float = Field(1e-4, gt=0, le=1)
     """Adam learning rate of the critic (Q heads and λ')"""
     lambda_lr: float | None = Field(None, gt=0, le=1)
@@ -349,6 +356,8 @@ class TrainConfig(BaseModel):
             raise ValueError("init_std: must not exceed max_std")
         if self.epsilon_cov_after > 0 and self.epsilon_cov_final is None:
             raise ValueError("epsilon_cov_after: needs epsilon_cov_final (the bound to change to)")
+        if self.policy_lr_after > 0 and self.policy_lr_final is None:
+            raise ValueError("policy_lr_after: needs policy_lr_final (the rate to change to)")
         if self.exact_immediate_cost and not spec.costs_from_action:
             raise ValueError(
                 f"exact_immediate_cost: the cost of {self.task} ({', '.join(spec.cost_names)}) "
@@ -432,6 +441,12 @@ class TrainConfig(BaseModel):
         if self.epsilon_cov_final is not None and env_steps >= self.epsilon_cov_after:
             return self.epsilon_cov_final
         return self.epsilon_cov
+
+    def policy_lr_at(self, env_steps: int) -> float:
+        """The policy's Adam learning rate in force at ``env_steps``."""
+        if self.policy_lr_final is not None and env_steps >= self.policy_lr_after:
+            return self.policy_lr_final
+        return self.policy_lr
 
     def value_bound(self, z: float | None = None) -> float:
         """V̄_r = r̄ / (1 − γ) for a per-step bound r̄ (Sec. III-A), or z / (1 − γ) (Sec. III-D)."""

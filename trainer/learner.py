@@ -348,6 +348,7 @@ class Learner:
                 "mpo/alpha_mean": aux["alpha_mean"].item(),
                 "mpo/alpha_cov": aux["alpha_cov"].item(),
                 "mpo/epsilon_cov": self.duals.epsilon_cov,  # ε_Σ in force (it may be scheduled)
+                "mpo/policy_lr": self.policy_opt.lr,  # likewise
                 "mpo/kl_weights": _kl_from_uniform(aux["weights"]).item(),
                 "mpo/q_policy_mean": aux["q_policy"].mean().item(),
                 "mpo/policy_loss": aux["loss_policy"].item(),

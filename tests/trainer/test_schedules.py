@@ -1,0 +1,64 @@
+"""Scheduled learner settings (issue 14): the covariance bound ε_Σ and the policy's learning rate
+change at the configured env step, in a real run as in the config, and the run's metrics show
+the value in force."""
+
+from __future__ import annotations
+
+import pytest
+from pydantic import ValidationError
+from test_smoke import _train
+
+from storage import Store
+from trainer.config import TrainConfig
+
+
+def test_the_bound_in_force_changes_at_the_configured_step():
+    cfg = TrainConfig(epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=20_000)
+    assert cfg.epsilon_cov_at(0) == cfg.epsilon_cov_at(19_999) == 1e-5
+    assert cfg.epsilon_cov_at(20_000) == cfg.epsilon_cov_at(10**6) == 1e-3
+    # no schedule (the humanoid preset has none): one bound throughout
+    assert TrainConfig(task="humanoid-stand").epsilon_cov_at(10**6) == 1e-5
+
+
+def test_the_cartpole_preset_loosens_the_bound_after_the_swing_up_phase():
+    cfg = TrainConfig(task="cartpole-swingup")
+    assert cfg.epsilon_cov_at(24_999) == 1e-5 and cfg.epsilon_cov_at(25_000) == 1e-3
+    # the way to one bound throughout: the same value for both
+    one = TrainConfig(task="cartpole-swingup", epsilon_cov=1e-4, epsilon_cov_final=1e-4)
+    assert one.epsilon_cov_at(0) == one.epsilon_cov_at(10**6) == 1e-4
+
+
+def test_a_switch_step_without_the_bound_to_switch_to_is_refused():
+    with pytest.raises(ValidationError, match="epsilon_cov_after: needs epsilon_cov_final"):
+        TrainConfig(task="humanoid-stand", epsilon_cov_after=20_000)
+
+
+def test_the_policy_learning_rate_changes_at_the_configured_step():
+    cfg = TrainConfig(policy_lr=3e-4, policy_lr_final=3e-5, policy_lr_after=50_000)
+    assert cfg.policy_lr_at(0) == cfg.policy_lr_at(49_999) == 3e-4
+    assert cfg.policy_lr_at(50_000) == cfg.policy_lr_at(10**6) == 3e-5
+    assert TrainConfig(task="cartpole-swingup").policy_lr_at(10**6) == 3e-4  # no schedule
+    with pytest.raises(ValidationError, match="policy_lr_after: needs policy_lr_final"):
+        TrainConfig(policy_lr_after=20_000)
+
+
+@pytest.mark.slow  # trains
+def test_a_run_logs_the_values_it_used_before_and_after_the_switch(tmp_path):
+    run_id, status, trainer, _ = _train(
+        tmp_path, epsilon_cov=1e-5, epsilon_cov_final=1e-3, epsilon_cov_after=250,
+        policy_lr=3e-4, policy_lr_final=3e-5, policy_lr_after=250, log_every=50,
+    )  # fmt: skip
+    assert status == "succeeded"
+    assert trainer.learner.duals.epsilon_cov == 1e-3
+    assert trainer.learner.policy_opt.lr == 3e-5
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    try:
+        logged = store.read_full(run_id, ["mpo/epsilon_cov", "mpo/policy_lr"])
+    finally:
+        store.close()
+    for key, before, after in (("mpo/epsilon_cov", 1e-5, 1e-3), ("mpo/policy_lr", 3e-4, 3e-5)):
+        series = logged.get(key)
+        assert series is not None, f"{key} was not logged"
+        # each point is the mean over its log interval: the one holding step 250 mixes the two
+        by_step = dict(zip(series.steps.tolist(), series.values.tolist(), strict=True))
+        assert by_step[200] == pytest.approx(before) and by_step[300] == pytest.approx(after)
