@@ -173,6 +173,21 @@ READINGS: list[str] = [
     "(λ' at its upper clamp in 0 % of the meeting states) while the rollouts earn ≈ 86. The "
     "preset keeps 5e-2; the next candidate is an unbiased margin (e.g. the smaller of two "
     "critics' Q_r in the λ' loss).",
+    "λ' on its own timescale (lambda_lr; at the preset's critic_lr 1e-3 λ'(s) crosses its box in "
+    "a few hundred updates), seed 0, 100k env steps: 1e-5 ended at a policy-mean reward of "
+    "0.810 / 0.954 with a sampled penalty of 1.67 / 0.27 N, 1e-4 at 0.752 / 0.932 and 1.96 / "
+    "0.73 N, against the preset's seed 0 at 100k (results/table1_cartpole_100k_scheduled_cov.md: "
+    "0.782 policy mean, 1.76 N sampled, full episode). Within one run's swing: not adopted, the "
+    "option stays (default: critic_lr). With 1e-5, λ' left its upper clamp later (at its lower "
+    "clamp in 0.2 % of the batch at 50k against 21 % with 1e-4).",
+    "Both lambda_lr runs lost reward for a while (1e-4: 0.48 at 80k; 1e-5: 0.71 at 90k), and in "
+    "both the M-step's mean-KL dual α_μ, at its floor 0.01 until 65k, climbed to 4.7e5 / 3.7e5 "
+    "right there, while the mean KL per target period had grown from 0.006 (σ 0.45, 10k) to "
+    "0.065 / 0.075 (σ 0.10) above ε_μ = 0.05 (learner metrics mpo/kl_mean, mpo/alpha_mean, "
+    "mpo/std_mean averaged over 5k steps). Adam moves each weight by about its learning rate per "
+    "update whatever the gradient, so the mean moves a roughly fixed distance per period, a KL "
+    "that grows as 1/σ²: the bound ε_μ cannot hold once σ is small, and α_μ's climb then freezes "
+    "the policy. The policy_lr_… variants test that.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
