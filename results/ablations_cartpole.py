@@ -106,6 +106,12 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                          "40000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
+# The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
+# measured before it keeps 3e-4 throughout (a policy_lr variant's own value comes later and wins).
+VARIANTS = {
+    name: (what, ["--policy-lr-final", "0.0003", *options])
+    for name, (what, options) in VARIANTS.items()
+}
 
 READINGS: list[str] = [
     "Screening at 70k env steps, seed 0: no candidate measured better than the preset. Policy-mean "

@@ -37,9 +37,12 @@ def test_the_policy_learning_rate_changes_at_the_configured_step():
     cfg = TrainConfig(policy_lr=3e-4, policy_lr_final=3e-5, policy_lr_after=50_000)
     assert cfg.policy_lr_at(0) == cfg.policy_lr_at(49_999) == 3e-4
     assert cfg.policy_lr_at(50_000) == cfg.policy_lr_at(10**6) == 3e-5
-    assert TrainConfig(task="cartpole-swingup").policy_lr_at(10**6) == 3e-4  # no schedule
+    assert TrainConfig(task="humanoid-stand").policy_lr_at(10**6) == 3e-4  # no schedule
+    # the cartpole preset's: 3e-4 while the swing-up is learned, 3e-5 from 50k
+    cartpole = TrainConfig(task="cartpole-swingup")
+    assert cartpole.policy_lr_at(49_999) == 3e-4 and cartpole.policy_lr_at(50_000) == 3e-5
     with pytest.raises(ValidationError, match="policy_lr_after: needs policy_lr_final"):
-        TrainConfig(policy_lr_after=20_000)
+        TrainConfig(task="humanoid-stand", policy_lr_after=20_000)
 
 
 @pytest.mark.slow  # trains
