@@ -107,11 +107,12 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
-# measured before it keeps 3e-4 throughout (a policy_lr variant's own value comes later and wins).
+# measured before it keeps 3e-4 throughout.
 VARIANTS = {
-    name: (what, ["--policy-lr-final", "0.0003", *options])
+    name: (what, options if "--policy-lr-final" in options else
+           ["--policy-lr-final", "0.0003", *options])
     for name, (what, options) in VARIANTS.items()
-}
+}  # fmt: skip
 
 READINGS: list[str] = [
     "Screening at 70k env steps, seed 0: no candidate measured better than the preset. Policy-mean "
@@ -194,6 +195,15 @@ READINGS: list[str] = [
     "update whatever the gradient, so the mean moves a roughly fixed distance per period, a KL "
     "that grows as 1/σ²: the bound ε_μ cannot hold once σ is small, and α_μ's climb then freezes "
     "the policy. The policy_lr_… variants test that.",
+    "The policy's learning rate falling once the swing-up is learned (policy_lr_final), seed 0, "
+    "100k env steps. 3e-4 → 3e-5 at 50k: policy-mean reward 0.840 / 0.970, sampled penalty "
+    "1.27 / 0.33 N, no fall after the switch (0.833, 0.822, 0.826, 0.848, 0.840 at 60k–100k), "
+    "the mean KL per period ≤ 0.0042 after it (0.0172 in the 10k before) and α_μ at its floor "
+    "throughout. 3e-4 → 1e-4 at 40k: 0.828 / 0.941, 1.23 / 0.17 N, with the mean KL creeping "
+    "back up (0.024 at 100k). Against the preset without a schedule (seed 0 at 100k: 0.782, "
+    "1.76 N) and the two lambda_lr runs' falls (0.48, 0.71). The preset takes 3e-5 at 50k; "
+    "Table I at 100k with 2 seeds (results/table1_cartpole_100k_policy_lr.md) is the "
+    "confirmation.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
