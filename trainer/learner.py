@@ -237,8 +237,8 @@ class Learner:
         # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
-        # λ' in its own optimiser only when its rate differs: with one optimiser a run is the
-        # same, update for update, as before the option existed.
+        # λ' in its own optimiser only when lambda_lr is set; otherwise one optimiser over the
+        # whole critic, Table IV's single critic learning rate.
         lambda_params = self.critic.lambda_parameters() if cfg.lambda_lr is not None else []
         own = {id(p) for p in lambda_params}
         rest = [p for p in self.critic.parameters() if id(p) not in own]

@@ -112,7 +112,7 @@ const T975 = [
 ];
 
 /** Half-width of the band at each x of `band` (null where fewer than two curves cover it,
- * except for `std`, which is 0 for one curve as before). */
+ * except for `std`, which is 0 for one curve: a single seed has no spread to show). */
 export function bandHalfWidth(band: Band, kind: BandKind): (number | null)[] {
   return band.std.map((sd, i) => {
     const n = band.n[i];
