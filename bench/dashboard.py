@@ -26,8 +26,13 @@ The page is instrumented through the chart code's `window.__anycostDrawn(title, 
 (frontend/src/charts/timeseries.ts), called after every uPlot draw. Clocks: performance.now()
 for render (navigation start is 0), Date.now() vs time.time() for live (one machine, one clock).
 
-Run: `uv run python bench/dashboard.py [--peer-runs 10] [--no-peer]` (needs `npm run build` in
-frontend/ and /usr/bin/chromium; the peer's venv is made on the first run, bench/mlflow_peer.py).
+With --runs N it also measures the Runs page at scale (bench/runs_page.py: N runs × 20 keys, first
+screen and filter, MLflow's table beside it with min(1000, N) runs) and adds its figures as
+"runs_page".
+
+Run: `uv run python bench/dashboard.py [--peer-runs 10] [--no-peer] [--runs 10000]` (needs
+`npm run build` in frontend/ and /usr/bin/chromium; the peer's venv is made on the first run,
+bench/mlflow_peer.py).
 Last line: JSON with render_ms and live_latency_p95_ms (targets: both < 1000) and the peer's.
 """
 
@@ -44,6 +49,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
+import runs_page
 from dashboard_peer import measure_mlflow_charts  # bench/ is on sys.path when run as a script
 from harness import ServerProcess
 
@@ -160,7 +166,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--peer-runs", type=int, default=10, help="runs the MLflow peer is given")
     ap.add_argument("--no-peer", action="store_true", help="measure anycost only")
+    ap.add_argument("--runs", type=int, metavar="N",
+                    help="also the Runs page with N runs × 20 keys beside MLflow's (bench/runs_page.py)")  # fmt: skip
     a = ap.parse_args()
+    if a.runs is not None and a.runs < 200:
+        print("bench/dashboard.py: --runs must be >= 200 (two pages)", file=sys.stderr)
+        return 2
     if not 1 <= a.peer_runs <= RUNS:
         print(f"bench/dashboard.py: --peer-runs must be in 1 … {RUNS}", file=sys.stderr)
         return 2
@@ -243,6 +254,9 @@ def main() -> int:
         result["chart_ratio_mlflow_over_anycost"] = round(
             peer["mlflow_chart_ms"] / result["peer_compare_ms"], 2
         )
+    if a.runs is not None:
+        scale = runs_page.measure(a.runs, min(1_000, a.runs), a.no_peer)
+        result["runs_page"] = scale
     print(json.dumps(result))
     return 0
 

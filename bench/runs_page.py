@@ -238,7 +238,15 @@ def main() -> int:
     if a.runs < 200 or a.peer_runs < 1:
         print("error: --runs must be >= 200 (two pages) and --peer-runs >= 1", file=sys.stderr)
         return 2
+    print(json.dumps(measure(a.runs, a.peer_runs, a.no_peer)))
+    return 0
+
+
+def measure(runs: int, peer_runs: int, no_peer: bool) -> dict:
+    """Every figure of the docstring for ``runs`` runs (and the peer's ``peer_runs``)."""
     from playwright.sync_api import sync_playwright
+
+    a = argparse.Namespace(runs=runs, peer_runs=peer_runs, no_peer=no_peer)
 
     with tempfile.TemporaryDirectory(prefix="anycost-runs-page-") as tmp:
         work = Path(tmp)
@@ -272,8 +280,7 @@ def main() -> int:
                     result["mlflow_filter_metric_ms"] / result["filter_metric_ms"], 2
                 )
             browser.close()
-    print(json.dumps(result))
-    return 0
+    return result
 
 
 if __name__ == "__main__":
