@@ -237,6 +237,7 @@ class Learner:
         # Fused Adam: one kernel per optimiser step instead of a dozen ops per parameter tensor.
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
+        self.policy_lr = cfg.policy_lr  # in force (it may be scheduled: set_policy_lr)
         # λ' in its own optimiser only when lambda_lr is set; otherwise one optimiser over the
         # whole critic, Table IV's single critic learning rate.
         lambda_params = self.critic.lambda_parameters() if cfg.lambda_lr is not None else []
@@ -348,7 +349,7 @@ class Learner:
                 "mpo/alpha_mean": aux["alpha_mean"].item(),
                 "mpo/alpha_cov": aux["alpha_cov"].item(),
                 "mpo/epsilon_cov": self.duals.epsilon_cov,  # ε_Σ in force (it may be scheduled)
-                "mpo/policy_lr": self.policy_opt.lr,  # likewise
+                "mpo/policy_lr": self.policy_lr,  # likewise
                 "mpo/kl_weights": _kl_from_uniform(aux["weights"]).item(),
                 "mpo/q_policy_mean": aux["q_policy"].mean().item(),
                 "mpo/policy_loss": aux["loss_policy"].item(),
@@ -376,6 +377,10 @@ class Learner:
             "lagrange/satisfied_frac": (margin >= 0).float().mean().item(),
             "lagrange/loss": loss.item(),
         }
+
+    def set_policy_lr(self, lr: float) -> None:
+        """The policy's learning rate from the next update on (``policy_lr_at`` of the env step)."""
+        self.policy_lr = self.policy_opt.lr = lr
 
     # --- targets, actors, checkpoints ---------------------------------------------------------
     def update_targets(self) -> None:

@@ -53,7 +53,7 @@ def test_a_run_logs_the_values_it_used_before_and_after_the_switch(tmp_path):
     )  # fmt: skip
     assert status == "succeeded"
     assert trainer.learner.duals.epsilon_cov == 1e-3
-    assert trainer.learner.policy_opt.lr == 3e-5
+    assert trainer.learner.policy_opt.lr == trainer.learner.policy_lr == 3e-5
     store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
     try:
         logged = store.read_full(run_id, ["mpo/epsilon_cov", "mpo/policy_lr"])
