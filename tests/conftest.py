@@ -30,17 +30,8 @@ PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@12
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Modules with `slow` tests first, and pytest-timeout's limits times SLACK.
-
-    Order: pytest-xdist hands tests out in collection order, so a minute-long test collected
-    last (tests/trainer/ sorts after tests/backend/) runs on one worker while the other has
-    nothing left; with the slow modules first, the many short tests fill both workers' ends.
-    Whole modules move, so module-scoped fixtures are still set up once.
-
-    Timeouts: the limit, from a test's `timeout` marker or the ini file, is a deadline like any
-    other: SLACK times it (support/patience.py says why)."""
-    slow_modules = {item.module for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.module not in slow_modules)  # stable: order kept within
+    """pytest-timeout's limit, from a test's `timeout` marker or the ini file, is a deadline like
+    any other: SLACK times it (support/patience.py says why)."""
     given = config.getoption("timeout", None)  # --timeout, then PYTEST_TIMEOUT (0: no limit)
     if given is None:
         given = os.environ.get("PYTEST_TIMEOUT")
