@@ -59,6 +59,12 @@ def fill(page, values: dict[str, str]) -> None:
 def test_bad_field_shows_the_api_error_next_to_it(page, jobs_api: httpx.Client) -> None:
     before = jobs_api.get("/api/jobs").json()["count"]
     page.goto(f"{jobs_api.base_url}/launch")
+    # an empty field says what it trains with: the task's preset where it sets the field
+    assert page.get_attribute("[name=critic_lr]", "placeholder") == "task default 0.001"
+    assert page.get_attribute("[name=grad_clip]", "placeholder") == "default 40"
+    page.select_option("[name=task]", "humanoid-stand")
+    assert page.get_attribute("[name=critic_lr]", "placeholder") == "task default 0.0001"
+    page.select_option("[name=task]", "cartpole-swingup")
     # the schema's bounds are shown under the field (TrainConfig's Field ranges)
     rng = page.locator('.field[data-field="steps"] .field-range')
     assert rng.inner_text() == "range > 0, ≤ 10000000000"

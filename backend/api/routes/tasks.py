@@ -10,6 +10,7 @@ from typing import Any
 
 from fastapi import APIRouter
 
+from trainer.config import PRESETS
 from trainer.task_specs import TASK_SPECS
 
 router = APIRouter(tags=["tasks"])
@@ -17,5 +18,7 @@ router = APIRouter(tags=["tasks"])
 
 @router.get("/tasks")
 def list_tasks() -> dict[str, Any]:
-    """Every task the trainer knows, keyed by name."""
-    return {"data": [asdict(spec) for spec in TASK_SPECS.values()], "count": len(TASK_SPECS)}
+    """Every task the trainer knows, with the hyperparameters its preset sets (what an empty
+    field of the launch form trains with)."""
+    data = [{**asdict(spec), "preset": PRESETS.get(name, {})} for name, spec in TASK_SPECS.items()]
+    return {"data": data, "count": len(TASK_SPECS)}

@@ -30,6 +30,8 @@ export interface TaskSpec {
   target_range: [number, number] | null;
   reward_unit?: string;
   episode_steps?: number;
+  /** TrainConfig fields the task's preset sets (trainer/config.py PRESETS). */
+  preset?: Record<string, unknown>;
 }
 
 /** A JSON-schema property of GET /api/jobs/schema (pydantic's output for TrainConfig). */

@@ -145,6 +145,12 @@ function buildForm(
         options.map(([v, label]) => h("option", { value: v }, label)),
       );
     } else {
+      const base =
+        spec.kind === "pair"
+          ? "lo, hi"
+          : spec.default === null
+            ? ""
+            : `default ${defaultText(spec.default)}`;
       input = h("input", {
         id,
         name: spec.name,
@@ -152,12 +158,8 @@ function buildForm(
         value: initial,
         autocomplete: "off",
         spellcheck: false,
-        placeholder:
-          spec.kind === "pair"
-            ? "lo, hi"
-            : spec.default === null
-              ? ""
-              : `default ${defaultText(spec.default)}`,
+        placeholder: base,
+        dataset: { base }, // what the placeholder says where the task's preset is silent
       });
     }
     input.addEventListener("input", () => {
@@ -306,6 +308,14 @@ function buildForm(
       const el = fields.get(name)?.input;
       if (el instanceof HTMLInputElement) el.placeholder = text;
     };
+    // An empty field trains with the task's preset where it sets the field (cartpole's policy
+    // lr is 3e-4, not the config's 1e-5): the placeholder says that value.
+    for (const [name, ui] of fields) {
+      const el = ui.input;
+      if (!(el instanceof HTMLInputElement) || el.dataset.base === undefined) continue;
+      const value = task.preset?.[name];
+      el.placeholder = value === undefined ? el.dataset.base : `task default ${defaultText(value)}`;
+    }
     set(
       "bound",
       `task default ${task.default_bound} (reward range [${task.reward_range.join(", ")}])`,

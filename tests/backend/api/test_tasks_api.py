@@ -14,3 +14,12 @@ def test_tasks_lists_every_spec_with_units(client: TestClient) -> None:
     cheetah = by_name["cheetah-velocity"]
     assert cheetah["velocity_task"] is True and cheetah["reward_unit"] == "m/s"
     assert by_name["cartpole-swingup"]["velocity_task"] is False
+
+
+def test_each_task_carries_its_preset(client: TestClient) -> None:
+    # what an empty launch-form field trains with: the preset, not the config's base default
+    by_name = {t["name"]: t for t in client.get("/api/tasks").json()["data"]}
+    cartpole = by_name["cartpole-swingup"]["preset"]
+    assert cartpole["policy_lr"] == 3e-4 and cartpole["critic_lr"] == 1e-3
+    assert cartpole["policy_lr_final"] == 3e-5 and cartpole["policy_lr_after"] == 50_000
+    assert "grad_clip" not in cartpole  # the config's own default serves every task
