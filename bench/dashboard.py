@@ -206,11 +206,12 @@ def main() -> int:
                     log(f"compare render ms: first launch {first_launch:.0f}, then {[round(r) for r in renders]}")  # fmt: skip
                     run_renders = [render_time(page, run_page, KEYS) for _ in range(REPEATS)]
                     log(f"run page render ms: {[round(r) for r in run_renders]}")
-                    few = ids[: a.peer_runs]  # what the peer is given
-                    compare_few = (
-                        f"{url}/compare?ids={','.join(map(str, few))}&keys={','.join(KEYS)}"
-                    )
-                    peer_compare = [render_time(page, compare_few, KEYS) for _ in range(REPEATS)]
+                    if not a.no_peer:  # ours on the runs the peer is given
+                        few = ",".join(map(str, ids[: a.peer_runs]))
+                        compare_few = f"{url}/compare?ids={few}&keys={','.join(KEYS)}"
+                        peer_compare = [
+                            render_time(page, compare_few, KEYS) for _ in range(REPEATS)
+                        ]
                     lat = live_latencies(page, api, run_page, ids[-1], KEYS[0])
                     # Cold series cache: the server restarts (same data and port) and the user
                     # comes from the Runs table to Compare, as after "select all → Compare".
@@ -255,8 +256,7 @@ def main() -> int:
             peer["mlflow_chart_ms"] / result["peer_compare_ms"], 2
         )
     if a.runs is not None:
-        scale = runs_page.measure(a.runs, min(1_000, a.runs), a.no_peer)
-        result["runs_page"] = scale
+        result["runs_page"] = runs_page.measure(a.runs, min(1_000, a.runs), a.no_peer)
     print(json.dumps(result))
     return 0
 

@@ -10,9 +10,7 @@ tall enough to hold them all: MLflow draws a chart once it is scrolled into view
 from __future__ import annotations
 
 import json
-import os
 import statistics
-import subprocess
 from pathlib import Path
 
 import mlflow_peer  # bench/ is on sys.path when this file runs as a script
@@ -58,13 +56,7 @@ def measure_mlflow_charts(browser, work: Path, runs: list[dict], keys: list[str]
     log(
         f"filling MLflow's store with {len(runs)} runs, {points} points (its client, log_batch) ..."
     )
-    out = subprocess.run(
-        [str(mlflow_peer.PY), "-c", FILL, f"sqlite:///{db}", str(payload)],
-        capture_output=True, text=True, check=True,
-        env={**os.environ, "MLFLOW_ENABLE_TELEMETRY": "false", "MLFLOW_DISABLE_TELEMETRY": "true"},
-    )  # fmt: skip
-    exp_id, fill_s = out.stdout.split()[-2:]
-    log(f"  filled in {float(fill_s):.0f} s (experiment {exp_id})")
+    exp_id, fill_s = mlflow_peer.fill(FILL, db, str(payload), log=log)
     server = mlflow_peer.start_on(db, work, free_port(), log)
     url = f"{server.url}/#/experiments/{exp_id}/runs?compareRunsMode=CHART"
     times = []
@@ -85,6 +77,6 @@ def measure_mlflow_charts(browser, work: Path, runs: list[dict], keys: list[str]
         server.stop()
     log(f"mlflow chart view ms: {[round(t) for t in times]}")
     return {"mlflow_version": mlflow_peer.version(), "mlflow_points": points,
-            "mlflow_fill_s": round(float(fill_s), 1),
+            "mlflow_fill_s": round(fill_s, 1),
             "mlflow_chart_first_ms": round(times[0], 1),
             "mlflow_chart_ms": round(statistics.median(times[1:]), 1)}  # fmt: skip

@@ -26,6 +26,22 @@ PY = VENV / "bin" / "python"
 TEMPLATE_DB = HERE / ".peers" / "mlflow-empty.db"
 
 
+# MLflow's client and server without telemetry (no network here, and none in a benchmark)
+QUIET = {"MLFLOW_ENABLE_TELEMETRY": "false", "MLFLOW_DISABLE_TELEMETRY": "true"}
+
+
+def fill(script: str, db: Path, *args: str, log) -> tuple[str, float]:
+    """Run ``script`` (Python that logs runs with MLflow's client into ``sqlite:///db`` and prints
+    "<experiment id> <seconds>" last) in MLflow's venv; that experiment id and seconds."""
+    out = subprocess.run(
+        [str(PY), "-c", script, f"sqlite:///{db}", *args],
+        capture_output=True, text=True, check=True, env={**os.environ, **QUIET},
+    )  # fmt: skip
+    exp_id, seconds = out.stdout.split()[-2:]
+    log(f"  filled in {float(seconds):.0f} s (experiment {exp_id})")
+    return exp_id, float(seconds)
+
+
 def ensure_installed(log) -> float:  # a print-like callable
     """Create the venv and pip-install mlflow unless already there; seconds spent (0 if cached)."""
     if PY.exists() and _has_mlflow():
@@ -114,8 +130,7 @@ def _spawn(db: Path, workdir: Path, port: int) -> subprocess.Popen:
     ]
     env = {
         **os.environ,
-        "MLFLOW_ENABLE_TELEMETRY": "false",
-        "MLFLOW_DISABLE_TELEMETRY": "true",
+        **QUIET,
         # MLflow 3 starts a job runner and 8 huey consumers beside the server (GenAI jobs); on
         # 2 cores they would compete with the server for half a minute after /health answers
         "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false",
@@ -145,7 +160,7 @@ def ingest(
         capture_output=True,
         text=True,
         timeout=len(batches) * (max_seconds + 120),
-        env={**os.environ, "MLFLOW_ENABLE_TELEMETRY": "false", "MLFLOW_DISABLE_TELEMETRY": "true"},
+        env={**os.environ, **QUIET},
     )
     if out.returncode != 0:
         raise RuntimeError(f"mlflow client failed: {out.stderr[-2000:]}")

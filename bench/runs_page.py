@@ -29,9 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -184,11 +182,7 @@ def measure_mlflow(browser, work: Path, runs: int, first_match: str) -> dict:
     mlflow_peer.ensure_installed(log)
     db = work / "mlflow.db"
     log(f"filling MLflow's store with {runs} runs (its own client, SQLite) ...")
-    out = subprocess.run([str(mlflow_peer.PY), "-c", PEER_FILL, f"sqlite:///{db}", str(runs),
-                          str(KEYS), str(POINTS)], capture_output=True, text=True, check=True,
-                         env={**os.environ, "MLFLOW_ENABLE_TELEMETRY": "false"})  # fmt: skip
-    exp_id, fill_s = out.stdout.split()[-2:]
-    log(f"  filled in {float(fill_s):.0f} s (experiment {exp_id})")
+    exp_id, fill_s = mlflow_peer.fill(PEER_FILL, db, str(runs), str(KEYS), str(POINTS), log=log)
     server = mlflow_peer.start_on(db, work, free_port(), log)
     first, filt, chart = [], [], []
     runs_url = f"{server.url}/#/experiments/{exp_id}/runs"
@@ -225,7 +219,7 @@ def measure_mlflow(browser, work: Path, runs: int, first_match: str) -> dict:
     finally:
         server.stop()
     return {"mlflow_version": mlflow_peer.version(), "mlflow_runs": runs,
-            "mlflow_fill_s": round(float(fill_s), 1), "mlflow_first_screen_ms": median_ms(first),
+            "mlflow_fill_s": round(fill_s, 1), "mlflow_first_screen_ms": median_ms(first),
             "mlflow_filter_metric_ms": median_ms(filt), "mlflow_chart_ms": median_ms(chart)}  # fmt: skip
 
 
@@ -246,32 +240,30 @@ def measure(runs: int, peer_runs: int, no_peer: bool) -> dict:
     """Every figure of the docstring for ``runs`` runs (and the peer's ``peer_runs``)."""
     from playwright.sync_api import sync_playwright
 
-    a = argparse.Namespace(runs=runs, peer_runs=peer_runs, no_peer=no_peer)
-
     with tempfile.TemporaryDirectory(prefix="anycost-runs-page-") as tmp:
         work = Path(tmp)
         data = work / "data"
         data.mkdir()
-        log(f"storing {a.runs} runs × {KEYS} keys × {POINTS} points ...")
-        fill_s = fill_store(data, a.runs)
+        log(f"storing {runs} runs × {KEYS} keys × {POINTS} points ...")
+        fill_s = fill_store(data, runs)
         matches = {text: expected_count(data, text) for text in (FILTER, METRIC_FILTER)}
         log(f"  stored in {fill_s:.0f} s; the filters match {matches}")
         server = ServerProcess.start(data, timeout=120)
-        result: dict = {"runs": a.runs, "keys": KEYS, "fill_s": round(fill_s, 1),
+        result: dict = {"runs": runs, "keys": KEYS, "fill_s": round(fill_s, 1),
                         "filter": FILTER, "filter_matches": matches[FILTER],
                         "metric_filter_matches": matches[METRIC_FILTER]}  # fmt: skip
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
-                result.update(measure_anycost(browser, server.url, a.runs, matches))
+                result.update(measure_anycost(browser, server.url, runs, matches))
             finally:
                 server.stop()
             log(f"anycost: {result}")
-            if not a.no_peer:
+            if not no_peer:
                 # the peer's store holds runs 0 … peer_runs−1 of the same workload
-                newest = max(i for i in range(a.peer_runs) if run_fields(i)[1]["eval/reward"] > 0.5)
+                newest = max(i for i in range(peer_runs) if run_fields(i)[1]["eval/reward"] > 0.5)
                 result.update(
-                    measure_mlflow(browser, work / "mlflow", a.peer_runs, f"run-{newest:05d}")
+                    measure_mlflow(browser, work / "mlflow", peer_runs, f"run-{newest:05d}")
                 )
                 result["first_screen_ratio_mlflow_over_anycost"] = round(
                     result["mlflow_first_screen_ms"] / result["first_screen_ms"], 2
