@@ -104,6 +104,14 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                         "3e-4 → 1e-4 at env step 40k",
                                         ["--policy-lr-final", "0.0001", "--policy-lr-after",
                                          "40000"]),
+    # The preset (policy lr 3e-4 → 3e-5 at 50k): the swing-up costs most of the full-episode
+    # penalty (≈ 2.4 N in the first half) and there λ' sits at λ'_max, where the cost's weight is
+    # (exp(λ'_max) + 1)⁻¹ = ε = 1e-3, i.e. ignored. A larger ε keeps a share of the cost in the
+    # states that cannot meet the bound.
+    "plr+lambda_eps_1e-2": ("the preset with the λ' clamp's ε at 1e-2: the cost weighs ≥ 1 % "
+                            "where the bound is not met", ["--lambda-epsilon", "0.01"]),
+    "plr+lambda_eps_5e-2": ("the preset with the λ' clamp's ε at 5e-2: the cost weighs ≥ 5 % "
+                            "where the bound is not met", ["--lambda-epsilon", "0.05"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row

@@ -349,10 +349,15 @@ def read_full(
     return {k: s for (_, k), s in sorted(_load(conn, [run_id], keys, None).items())}
 
 
-def summary(conn: Connection, run_ids: Sequence[int]) -> dict[int, dict[str, dict[str, Any]]]:
-    """Per run and key: latest value and its step, min, max and number of points."""
+def summary(
+    conn: Connection, run_ids: Sequence[int], keys: Sequence[str] | None = None
+) -> dict[int, dict[str, dict[str, Any]]]:
+    """Per run and key (every key, or only ``keys``): latest value and its step, min, max and
+    number of points."""
     out: dict[int, dict[str, dict[str, Any]]] = {r: {} for r in run_ids}
     q = select(L).where(L.c.run_id.in_(list(run_ids))).order_by(L.c.key)
+    if keys is not None:
+        q = q.where(L.c.key.in_(list(keys)))
     for row in conn.execute(q):
         out[row.run_id][row.key] = {
             "latest": row.value if row.value_text is None else row.value_text,
@@ -363,6 +368,18 @@ def summary(conn: Connection, run_ids: Sequence[int]) -> dict[int, dict[str, dic
             "count": row.count,
         }
     return out
+
+
+def keys_of_runs(conn: Connection, run_ids: Sequence[int]) -> list[str]:
+    """Every metric key that any of the runs has, sorted (one index scan, no values read)."""
+    q = select(L.c.key).where(L.c.run_id.in_(list(run_ids))).distinct().order_by(L.c.key)
+    return list(conn.execute(q).scalars())
+
+
+def last_steps(conn: Connection, run_ids: Sequence[int]) -> dict[int, int]:
+    """Per run: the highest step of any of its metrics (runs without metrics left out)."""
+    q = select(L.c.run_id, func.max(L.c.step)).where(L.c.run_id.in_(list(run_ids)))
+    return {r: int(s) for r, s in conn.execute(q.group_by(L.c.run_id))}
 
 
 def keys(conn: Connection, run_id: int) -> list[str]:

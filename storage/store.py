@@ -395,11 +395,21 @@ class Store:
         with self.engine.connect() as conn:
             return metrics.read_full(conn, run_id, keys)
 
-    def metric_summary(self, run_id: int | Sequence[int]) -> dict:
+    def metric_summary(
+        self, run_id: int | Sequence[int], keys: Sequence[str] | None = None
+    ) -> dict:
+        """Latest value, step, min, max and count per metric key (only ``keys`` when given)."""
         ids = [run_id] if isinstance(run_id, int) else list(run_id)
         with self.engine.connect() as conn:
-            out = metrics.summary(conn, ids)
+            out = metrics.summary(conn, ids, keys)
         return out[run_id] if isinstance(run_id, int) else out
+
+    def metric_keys_of(self, run_ids: Sequence[int]) -> tuple[list[str], dict[int, int]]:
+        """Every metric key any of these runs has, sorted (a page's column choices), and each
+        run's highest step of any metric (its progress, whichever keys a summary kept)."""
+        with self.engine.connect() as conn:
+            ids = list(run_ids)
+            return metrics.keys_of_runs(conn, ids), metrics.last_steps(conn, ids)
 
     def metric_keys(self, run_id: int) -> list[str]:
         with self.engine.connect() as conn:

@@ -3,6 +3,7 @@ must equal what the store holds, and a point stored for an open run must show up
 
 from __future__ import annotations
 
+import re
 import statistics
 import time
 from pathlib import Path
@@ -25,6 +26,15 @@ def api_runs(d: Dashboard, **params: Any) -> list[dict[str, Any]]:
 
 def latest(run: dict[str, Any], key: str) -> float:
     return float(run["summary"][key]["latest"])
+
+
+def fmt_num(v: float) -> str:
+    """The dashboard's number format (frontend/src/lib/format.ts fmtNum) for finite values."""
+    a = abs(v)
+    if a and (a >= 1e5 or a < 1e-3):
+        mant, exp = f"{v:.2e}".split("e")
+        return f"{mant}e{int(exp):+d}"
+    return f"{v:.{1 if a >= 100 else 3}f}"
 
 
 def fmt(v: float) -> str:
@@ -662,6 +672,29 @@ def test_runs_are_paged_and_sorted_by_the_server(page, dashboard: Dashboard) -> 
     finally:
         for run_id in made:
             api.delete(f"/api/runs/{run_id}")
+
+
+def test_a_metric_column_picked_shows_every_runs_latest_value(page, dashboard: Dashboard) -> None:
+    """The page loads only its columns' keys: a column picked from Columns fetches its key, and
+    each cell then equals the store's latest value (the key list names every key of the page)."""
+    listed = dashboard.api.get("/api/runs", params={"limit": 100, "order_by": "-id"}).json()
+    key = "train/policy_loss"  # a training curve: no column shows it by default
+    assert key in listed["metric_keys"]
+    have = {r["id"]: latest(r, key) for r in listed["data"] if key in r["summary"]}
+    assert have, f"no run of the page logged {key}"
+    page.goto(f"{dashboard.url}/runs")
+    page.wait_for_function(
+        "document.querySelectorAll('.runs-table tbody tr[data-run-id]').length > 0"
+    )
+    assert page.locator(f'td[data-col="m:{key}"]').count() == 0
+    page.click("details.dropdown > summary:has-text('Columns')")
+    page.locator("label.check").filter(has_text=re.compile(f"^{re.escape(key)}$")).locator(
+        "input"
+    ).check()
+    run_id, value = next(iter(have.items()))
+    cell = page.locator(f'tr[data-run-id="{run_id}"] td[data-col="m:{key}"]')
+    wait_for(lambda: cell.count() == 1 and cell.inner_text() != "–", 10, f"the {key} column")
+    assert cell.inner_text() == fmt_num(value)
 
 
 def test_compare_view_presets_draw_fig4(page, dashboard: Dashboard) -> None:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response, status
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Response, status
 
 from backend.api.bounds import IdPath
 from backend.api.deps import StoreDep
@@ -20,6 +22,7 @@ from backend.api.schemas.runs import (
 from storage import Store
 from storage.errors import InvalidField
 from storage.protocol import RUN, RUN_PARAMS, RUNS
+from storage.run_filter import MAX_FILTER_CHARS
 from storage.store import ENDED
 
 router = APIRouter(tags=["runs"])  # paths: storage/protocol.py, which the tracker calls
@@ -40,12 +43,30 @@ def create_run(body: RunCreate, store: StoreDep) -> RunPublic:
 
 
 @router.get(RUNS)
-def list_runs(filters: RunFiltersDep, store: StoreDep) -> RunsPublic:
-    """Runs matching the filters, each with the latest value of every metric."""
+def list_runs(
+    filters: RunFiltersDep,
+    store: StoreDep,
+    summary_keys: Annotated[
+        str | None,
+        Query(
+            max_length=MAX_FILTER_CHARS,
+            description="only these metric keys in each run's summary, separated by commas "
+            "(a trainer run logs ~75 keys: ~12 KB a run in full); every key when left out",
+        ),
+    ] = None,
+) -> RunsPublic:
+    """Runs matching the filters, each with the latest value of its metrics (every one, or
+    those of `summary_keys`), and the metric keys the page's runs have."""
     runs, count = store.list_runs(**filters.store_kwargs())
-    summaries = store.metric_summary([r.id for r in runs]) if runs else {}
-    data = [RunPublic(**r.to_dict(), summary=summaries.get(r.id, {})) for r in runs]
-    return RunsPublic(data=data, count=count)
+    ids = [r.id for r in runs]
+    keys = [k for k in summary_keys.split(",") if k] if summary_keys is not None else None
+    summaries = store.metric_summary(ids, keys) if runs else {}
+    metric_keys, last = store.metric_keys_of(ids) if runs else ([], {})
+    data = [
+        RunPublic(**r.to_dict(), summary=summaries.get(r.id, {}), last_step=last.get(r.id))
+        for r in runs
+    ]
+    return RunsPublic(data=data, count=count, metric_keys=metric_keys)
 
 
 @router.get(RUNS + "/facets")  # before RUN: "facets" is not a run id

@@ -74,7 +74,10 @@ class RunPublic(BaseModel):
     archived_at: str | None = None
     """when the run was archived (hidden from lists by default), else null"""
     summary: dict[str, MetricSummary] = Field(default_factory=dict)
-    """latest / min / max of every metric key"""
+    """latest / min / max of every metric key (in a list: of the keys it asked for)"""
+    last_step: int | None = None
+    """the highest step of any of the run's metrics (its progress where it has no job), set
+    where the summary may hold only some keys"""
 
 
 class RunDetail(RunPublic):
@@ -91,6 +94,9 @@ class RunsPublic(BaseModel):
     data: list[RunPublic]
     count: int
     """number of runs matching the filters (before limit/offset)"""
+    metric_keys: list[str] = []
+    """every metric key the runs of this page have, whatever `summary_keys` kept in their
+    summaries (the Runs page's column choices)"""
 
 
 class ParamsIn(BaseModel):

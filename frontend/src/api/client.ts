@@ -187,7 +187,7 @@ export const api = {
     f: RunFilters = {},
     limit = 1000,
     signal?: AbortSignal,
-    page: Pick<QueryOf<"/api/runs">, "offset" | "order_by"> = {},
+    page: Pick<QueryOf<"/api/runs">, "offset" | "order_by" | "summary_keys"> = {},
   ) =>
     get<Json<"/api/runs">>(
       withQuery("/api/runs", { ...runFilterQuery(f), limit, ...page } satisfies RunsQuery),

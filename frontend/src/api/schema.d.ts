@@ -342,7 +342,8 @@ export interface paths {
         };
         /**
          * List Runs
-         * @description Runs matching the filters, each with the latest value of every metric.
+         * @description Runs matching the filters, each with the latest value of its metrics (every one, or
+         *     those of `summary_keys`), and the metric keys the page's runs have.
          */
         get: operations["list_runs_api_runs_get"];
         put?: never;
@@ -803,7 +804,8 @@ export interface paths {
         };
         /**
          * List Tasks
-         * @description Every task the trainer knows, keyed by name.
+         * @description Every task the trainer knows, with the hyperparameters its preset sets (what an empty
+         *     field of the launch form trains with).
          */
         get: operations["list_tasks_api_tasks_get"];
         put?: never;
@@ -1252,6 +1254,8 @@ export interface components {
             experiment_id: number;
             /** Id */
             id: number;
+            /** Last Step */
+            last_step?: number | null;
             /** Method */
             method: string | null;
             /** Name */
@@ -1302,6 +1306,8 @@ export interface components {
             experiment_id: number;
             /** Id */
             id: number;
+            /** Last Step */
+            last_step?: number | null;
             /** Method */
             method: string | null;
             /** Name */
@@ -1372,6 +1378,11 @@ export interface components {
             count: number;
             /** Data */
             data: components["schemas"]["RunPublic"][];
+            /**
+             * Metric Keys
+             * @default []
+             */
+            metric_keys?: string[];
         };
         /** SeriesPublic */
         SeriesPublic: {
@@ -2246,6 +2257,8 @@ export interface operations {
     list_runs_api_runs_get: {
         parameters: {
             query?: {
+                /** @description only these metric keys in each run's summary, separated by commas (a trainer run logs ~75 keys: ~12 KB a run in full); every key when left out */
+                summary_keys?: string | null;
                 /** @description one status, or several separated by commas */
                 status?: string | null;
                 /** @description runs carrying this tag */

@@ -61,6 +61,8 @@ export function latest(run: Run, key: string | readonly string[]): number | unde
 
 /** Highest step any metric reached: the env steps done so far. */
 export function latestStep(run: Run): number | undefined {
+  // A list's summary may hold only the page's columns; the server then says the last step.
+  if (run.last_step !== undefined && run.last_step !== null) return run.last_step;
   const steps = Object.values(run.summary ?? {}).map((s) => s.step);
   return steps.length ? Math.max(...steps) : undefined;
 }

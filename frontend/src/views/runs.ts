@@ -67,6 +67,19 @@ export function serverOrder(id: string): string | null {
 }
 const DEFAULT_METRIC_COLS = ["h:reward", "h:penalty"];
 
+/**
+ * The metric keys the shown columns read, as GET /api/runs' `summary_keys` (a trainer run has
+ * ~75 keys, ~12 KB of summary a run: a page of 100 would be over 1 MB). Undefined (every key)
+ * where a key holds the list's comma; "," (no key) for no metric column.
+ */
+export function summaryKeysParam(cols: readonly string[]): string | undefined {
+  const keys = cols.flatMap((id) =>
+    id.startsWith("h:") ? [...(HEADLINE_KEYS[id.slice(2)] ?? [])] : [id.slice(2)],
+  );
+  if (keys.some((k) => k.includes(","))) return undefined;
+  return keys.length ? keys.join(",") : ",";
+}
+
 /** "alpha=0.001, target=0.1" → {alpha: "0.001", target: "0.1"} */
 export function parseParamFilter(text: string): Record<string, string> {
   const out: Record<string, string> = {};
@@ -262,6 +275,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
     .split(",")
     .filter(Boolean);
   let runs: Run[] = [];
+  let metricKeys: string[] = []; // every key the page's runs have (the column picker's choices)
   let jobs = new Map<number, Job>();
   const fresh = new Set((query.get("new") ?? "").split(",").map(Number).filter(Boolean));
   let count = 0;
@@ -428,7 +442,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   };
 
   const renderColPicker = () => {
-    const keys = summaryKeys(runs);
+    const keys = metricKeys.length ? metricKeys : summaryKeys(runs);
     const box = (id: string, label: string) =>
       h(
         "label",
@@ -441,7 +455,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
               ? [...metricCols, id]
               : metricCols.filter((c) => c !== id);
             localStorage.setItem(COLS_KEY, metricCols.join(","));
-            renderTable();
+            reload(false); // the summaries hold only the shown columns' keys: fetch the new one
           },
         }),
         label,
@@ -623,7 +637,11 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       const by = serverOrder(sortId);
       const order_by = by ? `${sort.startsWith("-") ? "-" : ""}${by}` : "-id";
       const [got, jobList] = await Promise.all([
-        api.listRuns(filters, PAGE_SIZE, ctrl.signal, { offset: page * PAGE_SIZE, order_by }),
+        api.listRuns(filters, PAGE_SIZE, ctrl.signal, {
+          offset: page * PAGE_SIZE,
+          order_by,
+          summary_keys: summaryKeysParam(metricCols),
+        }),
         api
           .listJobs({}, ctrl.signal)
           .catch((e: Error) =>
@@ -631,6 +649,7 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
           ),
       ]);
       runs = got.data;
+      metricKeys = got.metric_keys ?? [];
       jobs = jobsByRun(jobList.data);
       count = got.count;
       if (!runs.length && page > 0 && count > 0) {

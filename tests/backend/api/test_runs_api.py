@@ -81,6 +81,34 @@ def test_list_includes_latest_metrics(client: TestClient, make_run: MakeRun) -> 
     assert listed["summary"]["eval/reward"]["step"] == 5
 
 
+def test_a_list_can_carry_only_the_columns_it_shows(client: TestClient, make_run: MakeRun) -> None:
+    """The Runs page asks for its columns' keys only (a trainer run has ~75): the summaries hold
+    just those, while the page still learns every key its runs have and each run's last step."""
+    a, b = make_run(), make_run()
+    client.post(f"/api/runs/{a['id']}/metrics", json={
+        "eval/reward": {"step": [10], "value": [0.5]},
+        "learner/loss": {"step": [10, 40], "value": [3.0, 2.0]},
+    })  # fmt: skip
+    client.post(f"/api/runs/{b['id']}/metrics", json={"sys/rss_mb": {"step": [7], "value": [9]}})
+
+    body = client.get("/api/runs", params={"summary_keys": "eval/reward,eval/penalty"}).json()
+    by_id = {r["id"]: r for r in body["data"]}
+    assert list(by_id[a["id"]]["summary"]) == ["eval/reward"]
+    assert by_id[a["id"]]["summary"]["eval/reward"]["latest"] == 0.5
+    assert by_id[b["id"]]["summary"] == {}
+    assert body["metric_keys"] == ["eval/reward", "learner/loss", "sys/rss_mb"]
+    assert by_id[a["id"]]["last_step"] == 40 and by_id[b["id"]]["last_step"] == 7
+
+    none = client.get("/api/runs", params={"summary_keys": ","}).json()
+    assert all(r["summary"] == {} for r in none["data"]) and len(none["metric_keys"]) == 3
+    full = client.get("/api/runs").json()  # without the parameter: every key, as before
+    assert set({r["id"]: r for r in full["data"]}[a["id"]]["summary"]) == {
+        "eval/reward", "learner/loss"
+    }  # fmt: skip
+    too_long = client.get("/api/runs", params={"summary_keys": "k," * 1500})
+    assert too_long.status_code == 422 and "summary_keys" in too_long.text
+
+
 def test_patch_tags_notes_and_status(client: TestClient, make_run: MakeRun) -> None:
     run = make_run()
     r = client.patch(f"/api/runs/{run['id']}", json={"tags": ["keep"], "notes": "good seed"})
