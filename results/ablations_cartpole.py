@@ -104,20 +104,27 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                         "3e-4 → 1e-4 at env step 40k",
                                         ["--policy-lr-final", "0.0001", "--policy-lr-after",
                                          "40000"]),
-    # The preset (policy lr 3e-4 → 3e-5 at 50k): the swing-up costs most of the full-episode
-    # penalty (≈ 2.4 N in the first half) and there λ' sits at λ'_max, where the cost's weight is
-    # (exp(λ'_max) + 1)⁻¹ = ε = 1e-3, i.e. ignored. A larger ε keeps a share of the cost in the
-    # states that cannot meet the bound.
-    "plr+lambda_eps_1e-2": ("the preset with the λ' clamp's ε at 1e-2: the cost weighs ≥ 1 % "
-                            "where the bound is not met", ["--lambda-epsilon", "0.01"]),
-    "plr+lambda_eps_5e-2": ("the preset with the λ' clamp's ε at 5e-2: the cost weighs ≥ 5 % "
-                            "where the bound is not met", ["--lambda-epsilon", "0.05"]),
+    # The swing-up costs most of the full-episode penalty (≈ 2.4 N in the first half) and there
+    # λ' sits at λ'_max, where the cost's weight is (exp(λ'_max) + 1)⁻¹ = ε = 1e-3, i.e. ignored.
+    # A larger ε keeps a share of the cost in the states that cannot meet the bound. (Run with the
+    # policy's rate at 3e-4 throughout: the pinning below was meant for older rows only.)
+    "scheduled+lambda_eps_1e-2": ("the scheduled preset, policy lr 3e-4 throughout, with the λ' "
+                                  "clamp's ε at 1e-2: the cost weighs ≥ 1 % where the bound is "
+                                  "not met", ["--lambda-epsilon", "0.01"]),
+    "scheduled+lambda_eps_5e-2": ("the scheduled preset, policy lr 3e-4 throughout, with the λ' "
+                                  "clamp's ε at 5e-2: the cost weighs ≥ 5 % where the bound is "
+                                  "not met", ["--lambda-epsilon", "0.05"]),
+    # On the preset (policy lr 3e-4 → 3e-5 at 50k): ε_μ at Table IV's 1e-2 kept the mean KL in
+    # its bound and gave seed 0 its best run (0.865 / 0.999) but let seed 1 fall late; with the
+    # policy's rate falling at 50k, α_μ no longer freezes the policy once σ is small.
+    "plr+eps_mean_1e-2": ("the preset with ε_μ at Table IV's 1e-2", ["--epsilon-mean", "0.01"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
-# measured before it keeps 3e-4 throughout.
+# measured without that schedule keeps 3e-4 throughout (a variant named plr+… runs on the
+# preset as it is).
 VARIANTS = {
-    name: (what, options if "--policy-lr-final" in options else
+    name: (what, options if "--policy-lr-final" in options or name.startswith("plr+") else
            ["--policy-lr-final", "0.0003", *options])
     for name, (what, options) in VARIANTS.items()
 }  # fmt: skip
@@ -212,6 +219,13 @@ READINGS: list[str] = [
     "1.76 N) and the two lambda_lr runs' falls (0.48, 0.71). The preset takes 3e-5 at 50k; "
     "Table I at 100k with 2 seeds (results/table1_cartpole_100k_policy_lr.md) is the "
     "confirmation.",
+    "The λ' clamp's ε (the cost's weight where λ' sits at λ'_max, 1e-3 in the preset), seed 0, "
+    "100k env steps, the policy's rate at 3e-4 throughout (so against the preset without the "
+    "schedule: 0.782 policy mean, 1.76 N sampled, full episode). ε 1e-2: 0.799 / 0.948, sampled "
+    "penalty 2.35 / 1.71 N, σ upright 0.132 and a sampled-minus-mean gap of 1.07 N; ε 5e-2: "
+    "0.655 / 0.960, 1.63 / 0.65 N, the swing-up learned late (0.45–0.63 from 50k to 100k). A "
+    "cost that counts in the swing-up states did not make the swing-up cheaper on this budget: "
+    "1e-2 spent more force, 5e-2 swung up later. Not adopted; lambda_epsilon stays 1e-3.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 

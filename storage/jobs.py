@@ -93,8 +93,10 @@ class JobQueue:
         run_id: int | None = None,
         limit: int = 100,
         offset: int = 0,
+        run_ids: Sequence[int] | None = None,
     ) -> tuple[list[Job], int]:
-        """Newest first, with the total count of matching jobs."""
+        """Newest first, with the total count of matching jobs (``run_ids``: only the jobs of
+        these runs, e.g. a page of the runs table)."""
         J = models.Job
         q = select(J)
         if state:
@@ -105,6 +107,8 @@ class JobQueue:
             q = q.where(J.sweep_id == sweep_id)
         if run_id is not None:
             q = q.where(J.run_id == run_id)
+        if run_ids is not None:
+            q = q.where(J.run_id.in_(list(run_ids)))
         with self._read() as s:
             total = s.scalar(select(func.count()).select_from(q.subquery()))
             rows = s.scalars(q.order_by(J.id.desc()).limit(limit).offset(offset))

@@ -116,6 +116,10 @@ IdQuery = Annotated[int | None, Query(ge=0, le=MAX_ID, description="a row id")]
 Offset = Annotated[int, Query(ge=0, le=MAX_ID)]
 
 
+MAX_RUN_IDS_CHARS = 20_000
+"""a `run_ids` list's length: a page of 1000 ids of up to 19 digits each, with their commas"""
+
+
 def parse_ids(items: list[str], name: str) -> list[int]:
     """Run ids given as text (`?run_ids=1,2`) → ints, or a 422 naming the query field."""
     ids = []

@@ -13,7 +13,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
-from backend.api.bounds import IdPath, IdQuery, Offset
+from backend.api.bounds import MAX_RUN_IDS_CHARS, IdPath, IdQuery, Offset, parse_ids
 from backend.api.deps import StoreDep
 from backend.api.errors import field_error
 from backend.api.schemas.jobs import JobCreate, JobPublic, JobsPublic, LogsPublic
@@ -68,14 +68,25 @@ def list_jobs(
     run_id: IdQuery = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
     offset: Offset = 0,
+    run_ids: Annotated[
+        str | None,
+        Query(
+            max_length=MAX_RUN_IDS_CHARS,
+            description="only the jobs of these runs: ids separated by commas (the runs table "
+            "asks for its page's)",
+        ),
+    ] = None,
 ) -> JobsPublic:
-    """Jobs, newest first, filtered by state, experiment, sweep or run."""
+    """Jobs, newest first, filtered by state, experiment, sweep or run(s)."""
+    ids = parse_ids([i for i in run_ids.split(",") if i.strip()], "run_ids") if run_ids else None
     states = [s for s in (state or "").split(",") if s] or None
     for s in states or ():
         if s not in JOB_STATES:
             msg = f"unknown state {s!r}; allowed: {', '.join(JOB_STATES)}"
             raise RequestValidationError(field_error(["query", "state"], msg))
-    found, count = jobs.queue.list_jobs(states, experiment_id, sweep_id, run_id, limit, offset)
+    found, count = jobs.queue.list_jobs(
+        states, experiment_id, sweep_id, run_id, limit, offset, run_ids=ids
+    )
     return JobsPublic(data=[JobPublic(**j) for j in jobs.public(found)], count=count)
 
 

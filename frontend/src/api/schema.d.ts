@@ -57,7 +57,7 @@ export interface paths {
         };
         /**
          * List Jobs
-         * @description Jobs, newest first, filtered by state, experiment, sweep or run.
+         * @description Jobs, newest first, filtered by state, experiment, sweep or run(s).
          */
         get: operations["list_jobs_api_jobs_get"];
         put?: never;
@@ -1673,6 +1673,8 @@ export interface operations {
                 run_id?: number | null;
                 limit?: number;
                 offset?: number;
+                /** @description only the jobs of these runs: ids separated by commas (the runs table asks for its page's) */
+                run_ids?: string | null;
             };
             header?: never;
             path?: never;

@@ -636,18 +636,19 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
       const sortId = sort.replace(/^-/, "");
       const by = serverOrder(sortId);
       const order_by = by ? `${sort.startsWith("-") ? "-" : ""}${by}` : "-id";
-      const [got, jobList] = await Promise.all([
-        api.listRuns(filters, PAGE_SIZE, ctrl.signal, {
-          offset: page * PAGE_SIZE,
-          order_by,
-          summary_keys: summaryKeysParam(metricCols),
-        }),
-        api
-          .listJobs({}, ctrl.signal)
-          .catch((e: Error) =>
-            e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] },
-          ),
-      ]);
+      const got = await api.listRuns(filters, PAGE_SIZE, ctrl.signal, {
+        offset: page * PAGE_SIZE,
+        order_by,
+        summary_keys: summaryKeysParam(metricCols),
+      });
+      // The jobs of this page's runs only: a lab's newest 1000 jobs need not include them.
+      const jobList = got.data.length
+        ? await api
+            .listJobs({ run_ids: got.data.map((r) => r.id).join(",") }, ctrl.signal)
+            .catch((e: Error) =>
+              e.name === "AbortError" ? Promise.reject(e) : { data: [] as Job[] },
+            )
+        : { data: [] as Job[] };
       runs = got.data;
       metricKeys = got.metric_keys ?? [];
       jobs = jobsByRun(jobList.data);

@@ -145,3 +145,12 @@ def test_every_field_of_a_stored_job_config_reaches_the_trainer_as_it_was(task: 
     cfg = TrainConfig(task=task, method="constrained")
     parsed, _ = parse_config(config_args(cfg.model_dump(mode="json")))
     assert parsed == cfg
+
+
+def test_jobs_of_a_page_of_runs(api: TestClient) -> None:
+    """The runs table asks for the jobs of its page's runs (not the newest 1000 of the lab)."""
+    made = [api.post("/api/jobs", json={"config": tiny(seed=s)}).json() for s in range(3)]
+    wanted = [made[0]["run_id"], made[2]["run_id"]]
+    got = api.get("/api/jobs", params={"run_ids": ",".join(map(str, wanted))}).json()
+    assert sorted(j["run_id"] for j in got["data"]) == sorted(wanted) and got["count"] == 2
+    assert "query.run_ids" in _errors(api.get("/api/jobs", params={"run_ids": "1,x"}))
