@@ -118,6 +118,17 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     # its bound and gave seed 0 its best run (0.865 / 0.999) but let seed 1 fall late; with the
     # policy's rate falling at 50k, α_μ no longer freezes the policy once σ is small.
     "plr+eps_mean_1e-2": ("the preset with ε_μ at Table IV's 1e-2", ["--epsilon-mean", "0.01"]),
+    # The policy's rate tied to σ (policy_lr_std_ref) instead of the step at 50k: the mean's KL
+    # per period ∝ (Δμ / σ)², so a rate ∝ σ keeps it bounded wherever σ falls, and an agent
+    # whose σ stays large (unconstrained) keeps its rate.
+    "scheduled+policy_lr_std_ref_0.5": ("the scheduled preset with the policy's rate "
+                                        "3e-4 × min(1, σ̄ / 0.5) instead of the step at 50k",
+                                        ["--policy-lr-final", "0.0003", "--policy-lr-std-ref",
+                                         "0.5"]),
+    "scheduled+policy_lr_std_ref_0.25": ("the scheduled preset with the policy's rate "
+                                         "3e-4 × min(1, σ̄ / 0.25) instead of the step at 50k",
+                                         ["--policy-lr-final", "0.0003", "--policy-lr-std-ref",
+                                          "0.25"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
@@ -226,6 +237,15 @@ READINGS: list[str] = [
     "0.655 / 0.960, 1.63 / 0.65 N, the swing-up learned late (0.45–0.63 from 50k to 100k). A "
     "cost that counts in the swing-up states did not make the swing-up cheaper on this budget: "
     "1e-2 spent more force, 5e-2 swung up later. Not adopted; lambda_epsilon stays 1e-3.",
+    "ε_μ at Table IV's 1e-2 on the preset (policy lr 3e-4 → 3e-5 at 50k), 2 seeds, 100k env "
+    "steps: policy-mean reward 0.782 / 0.865 and 0.822 / 0.950 (full / last half), sampled "
+    "penalty 1.52 / 0.25 and 1.63 / 0.60 N, against the preset's Table I seeds (results/"
+    "table1_cartpole_100k_policy_lr.md: 0.840 and 0.848 policy mean, 1.27 and 1.37 N sampled, "
+    "full episode). The mean KL stayed in its bound (max 0.015–0.016) and neither seed fell "
+    "far, but neither held the balance the preset's seeds reach after the switch: seed 0 led "
+    "early (0.76 at 30k against the preset seed 0's 0.55) and stayed at 0.73–0.83 to end at "
+    "0.78 (the preset's: 0.84), its Q_r reading 2.8 high upright; seed 1 ended at 0.82. Not "
+    "adopted, ε_μ stays 5e-2.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 

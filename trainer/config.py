@@ -251,6 +251,11 @@ class TrainConfig(BaseModel):
     (∝ 1/σ²), past ε_μ, and α_μ climbs until the policy stops learning (issue 14)"""
     policy_lr_after: int = Field(0, ge=0, le=MAX_STEPS)
     """env step at which the policy's learning rate changes from policy_lr to policy_lr_final"""
+    policy_lr_std_ref: float | None = Field(None, gt=0, le=10)
+    """scale the policy's learning rate by min(1, σ̄ / policy_lr_std_ref), σ̄ the mean policy std
+    of the learner's latest batch (None: off). The mean's KL per period is ≈ (Δμ / σ)² with Δμ
+    ∝ the rate (Adam's step), so a rate ∝ σ keeps it near constant as σ falls: the schedule of
+    policy_lr_final without a step to place by hand, and slower only where σ is small"""
     critic_lr: float = Field(1e-4, gt=0, le=1)
     """Adam learning rate of the critic (Q heads and λ')"""
     lambda_lr: float | None = Field(None, gt=0, le=1)
@@ -450,11 +455,15 @@ class TrainConfig(BaseModel):
             return self.epsilon_cov_final
         return self.epsilon_cov
 
-    def policy_lr_at(self, env_steps: int) -> float:
-        """The policy's Adam learning rate in force at ``env_steps``."""
+    def policy_lr_at(self, env_steps: int, std: float | None = None) -> float:
+        """The policy's Adam learning rate in force at ``env_steps``, where the policy's mean
+        std is ``std`` (None: not measured yet, no scaling)."""
+        lr = self.policy_lr
         if self.policy_lr_final is not None and env_steps >= self.policy_lr_after:
-            return self.policy_lr_final
-        return self.policy_lr
+            lr = self.policy_lr_final
+        if self.policy_lr_std_ref is not None and std is not None:
+            lr *= min(1.0, std / self.policy_lr_std_ref)
+        return lr
 
     def value_bound(self, z: float | None = None) -> float:
         """V̄_r = r̄ / (1 − γ) for a per-step bound r̄ (Sec. III-A), or z / (1 − γ) (Sec. III-D)."""

@@ -238,6 +238,8 @@ class Learner:
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
         self.policy_lr = cfg.policy_lr  # in force (it may be scheduled: set_policy_lr)
+        # mean policy std of the latest metrics update (before the first: the initial std)
+        self.std_seen: float = cfg.init_std
         # λ' in its own optimiser only when lambda_lr is set; otherwise one optimiser over the
         # whole critic, Table IV's single critic learning rate.
         lambda_params = self.critic.lambda_parameters() if cfg.lambda_lr is not None else []
@@ -301,7 +303,11 @@ class Learner:
         self.updates += 1
         if self.updates % self.cfg.target_update_period == 0:
             self.update_targets()
-        return self._metrics(aux) if with_metrics else {}
+        if not with_metrics:
+            return {}
+        metrics = self._metrics(aux)
+        self.std_seen = metrics["mpo/std_mean"]  # what policy_lr_std_ref scales the rate by
+        return metrics
 
     def _optimise(
         self, loss_critic: torch.Tensor, loss_policy: torch.Tensor, loss_temperature: torch.Tensor

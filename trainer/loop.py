@@ -285,7 +285,7 @@ class Trainer:
         owed = self._owed_updates()
         # read from the env step each time, so a resumed run takes up the bound where it was
         self.learner.duals.epsilon_cov = self.cfg.epsilon_cov_at(self.env_steps)
-        self.learner.set_policy_lr(self.cfg.policy_lr_at(self.env_steps))
+        self.learner.set_policy_lr(self.cfg.policy_lr_at(self.env_steps, self.learner.std_seen))
         with self._timed("learn"):
             for _ in range(owed):
                 want = self._means.n == 0 or (self.learner.updates + 1) % METRICS_EVERY == 0

@@ -45,6 +45,39 @@ def test_the_policy_learning_rate_changes_at_the_configured_step():
         TrainConfig(task="humanoid-stand", policy_lr_after=20_000)
 
 
+def test_the_policy_learning_rate_can_follow_the_policy_std():
+    """policy_lr_std_ref: the rate scales with σ̄ / ref below ref (the mean's KL per period
+    stays put as σ falls), never above the rate it scales; unmeasured σ leaves it as it is."""
+    cfg = TrainConfig(policy_lr=3e-4, policy_lr_std_ref=0.5)
+    assert cfg.policy_lr_at(0, std=None) == 3e-4
+    assert cfg.policy_lr_at(0, std=0.8) == 3e-4
+    assert cfg.policy_lr_at(0, std=0.05) == pytest.approx(3e-5)
+    both = TrainConfig(
+        policy_lr=3e-4, policy_lr_final=1e-4, policy_lr_after=10, policy_lr_std_ref=0.5
+    )
+    assert both.policy_lr_at(20, std=0.25) == pytest.approx(5e-5)  # the schedule, then σ's share
+    assert TrainConfig(policy_lr=3e-4).policy_lr_at(0, std=0.01) == 3e-4  # off by default
+
+
+@pytest.mark.slow  # trains
+def test_a_run_scales_its_policy_rate_by_the_std_it_measured(tmp_path):
+    run_id, status, trainer, _ = _train(
+        tmp_path, policy_lr=3e-4, policy_lr_std_ref=5.0, log_every=50,
+    )  # fmt: skip
+    assert status == "succeeded"
+    learner = trainer.learner
+    assert learner.std_seen < 5.0
+    assert learner.policy_opt.lr == pytest.approx(3e-4 * learner.std_seen / 5.0, rel=1e-6)
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    try:
+        logged = store.read_full(run_id, ["mpo/policy_lr", "mpo/std_mean"])
+    finally:
+        store.close()
+    rates, stds = logged["mpo/policy_lr"].values, logged["mpo/std_mean"].values
+    # every logged rate is the base rate times a σ the learner measured (≤ 1 interval behind)
+    assert (rates < 3e-4).all() and rates == pytest.approx(3e-4 * stds / 5.0, rel=0.2)
+
+
 @pytest.mark.slow  # trains
 def test_a_run_logs_the_values_it_used_before_and_after_the_switch(tmp_path):
     run_id, status, trainer, _ = _train(
