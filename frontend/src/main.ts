@@ -11,7 +11,7 @@ import { h, mount } from "./ui/dom";
 import { getSelection } from "./ui/selection";
 import { compareView } from "./views/compare";
 import { launchView } from "./views/launch";
-import { loginView } from "./views/login";
+import { WAS_SIGNED_IN, loginView } from "./views/login";
 import { paretoView } from "./views/pareto";
 import { runView } from "./views/run";
 import { runsView } from "./views/runs";
@@ -37,7 +37,9 @@ window.addEventListener(SIGNED_OUT_EVENT, () => {
   session = { required: true, signed_in: false };
   if (currentRoute() === "login") return;
   const here = location.pathname + location.search;
-  navigate(`/login?signed_out=1&next=${encodeURIComponent(here)}`, true);
+  const ended = sessionStorage.getItem(WAS_SIGNED_IN) !== null; // else a first visit
+  sessionStorage.removeItem(WAS_SIGNED_IN);
+  navigate(`/login?${ended ? "signed_out=1&" : ""}next=${encodeURIComponent(here)}`, true);
 });
 window.addEventListener("anycost:signed-in", () => void readSession());
 

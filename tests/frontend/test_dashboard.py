@@ -505,6 +505,33 @@ def test_tags_notes_and_delete_from_the_run_page(page, dashboard: Dashboard) -> 
     assert page.locator("button[name=delete-run]").is_disabled()
 
 
+def test_a_script_run_that_failed_says_why_and_shows_its_logged_params(
+    page, dashboard: Dashboard
+) -> None:
+    import anycost
+
+    with pytest.raises(RuntimeError), anycost.start_run(
+        name="script-fails", experiment="scripts", config={"lr": 0.01},
+        tracking_uri=dashboard.url, system_metrics_every=None,
+    ) as run:  # fmt: skip
+        run.log_params({"data": {"points": 256}})
+        run.log_metric("loss", 1.5)
+        raise RuntimeError("diverged at step 5")
+    run_id = run.id
+    assert dashboard.api.get(f"/api/runs/{run_id}").json()["status"] == "failed"
+    try:
+        page.goto(f"{dashboard.url}/runs/{run_id}")
+        reason = page.locator(".run-ended")
+        reason.wait_for()
+        assert "failed" in reason.inner_text() and "diverged at step 5" in reason.inner_text()
+        config = page.locator(".config-card .kv-scroll table.kv")
+        wait_for(lambda: "data.points" in config.inner_text(), 10, "the logged param")
+        assert "256" in config.locator("tr", has_text="data.points").inner_text()
+        assert "lr" in config.inner_text()
+    finally:
+        dashboard.api.delete(f"/api/runs/{run_id}")
+
+
 def test_filter_by_tag_then_tag_and_delete_the_selection(page, dashboard: Dashboard) -> None:
     api = dashboard.api
     made = [api.post("/api/runs", json={"name": f"batch-{i}", "tags": ["batch"]}).json() for i in range(3)]  # fmt: skip
@@ -576,8 +603,10 @@ def test_filter_language_and_archive_from_the_runs_page(page, dashboard: Dashboa
     assert error.is_hidden()
     page.check(f'.runs-table tr[data-run-id="{made[0]["id"]}"] input[type=checkbox]')
     page.click("button[name=bulk-archive]")
-    page.locator(".bulk-note", has_text="archived 1 runs").wait_for()
+    page.locator(".bulk-note", has_text="archived 1 run").wait_for()
     wait_for(lambda: shown() == sorted(r["id"] for r in made[1:]), 10, "the archived run to go")
+    # the hidden run left the selection: Compare does not open a run the table no longer shows
+    assert page.locator("a.button.primary").inner_text() == "Compare"
     assert api.get(f"/api/runs/{made[0]['id']}").json()["archived_at"]
 
     page.select_option("select[name=archived]", "include")

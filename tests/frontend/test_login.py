@@ -39,8 +39,8 @@ def test_sign_in_once_then_read_stream_and_launch_until_signing_out(page, guarde
     run = api.post("/api/runs", json={"name": "before-sign-in"}).json()
 
     page.goto(f"{url}/runs")
-    page.wait_for_url("**/login?signed_out=1&next=%2Fruns")
-    assert "Signed out" in page.locator(".login-reason").inner_text()
+    page.wait_for_url("**/login?next=%2Fruns")  # a first visit: asked, not "signed out"
+    assert "needs its API token" in page.locator(".login-reason").inner_text()
     page.fill("input[name=token]", "a guess")
     page.click("button[name=sign-in]")
     page.locator(".login-error", has_text="Wrong token.").wait_for()
@@ -64,5 +64,6 @@ def test_sign_in_once_then_read_stream_and_launch_until_signing_out(page, guarde
     api.post(f"/api/jobs/{job['id']}/cancel")
 
     page.click("button[name=sign-out]")
-    page.wait_for_url("**/login**")
+    page.wait_for_url("**/login?signed_out=1&**")
+    assert "Signed out" in page.locator(".login-reason").inner_text()
     assert page.evaluate("fetch('/api/runs').then(r => r.status)") == 401

@@ -9,6 +9,11 @@ export function fmtNum(v: number | undefined | null, digits = 3): string {
   return v.toFixed(a >= 100 ? Math.max(digits - 2, 1) : digits);
 }
 
+/** "1 run", "3 runs": a count with its noun, singular for one. */
+export function count(n: number, noun: string): string {
+  return `${n} ${noun}${n === 1 ? "" : "s"}`;
+}
+
 /** Seconds as "1h 02m", "3m 05s" or "42s". */
 export function fmtDuration(s: number | undefined): string {
   if (s === undefined || !Number.isFinite(s)) return "–";

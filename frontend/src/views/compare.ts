@@ -24,7 +24,7 @@ import {
 import { CurveSet, chartColumns, positiveX } from "../lib/curves";
 import { pairByStep } from "../lib/xmetric";
 import { ema } from "../lib/ema";
-import { fmtNum } from "../lib/format";
+import { count, fmtNum } from "../lib/format";
 import {
   HEADLINE_KEYS,
   groupLabel,
@@ -279,7 +279,7 @@ export function compareView(root: HTMLElement, { query }: RouteContext): () => v
       h(
         "span",
         { class: "muted small" },
-        `${runs.length} runs: `,
+        `${count(runs.length, "run")}: `,
         runs.map((r, i) => [i ? ", " : "", h("a", { href: `/runs/${r.id}` }, `#${r.id}`)]),
       ),
     );

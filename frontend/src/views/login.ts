@@ -39,6 +39,7 @@ export function loginView(root: HTMLElement, { query }: RouteContext): void {
     error.textContent = "";
     try {
       await api.signIn(input.value);
+      sessionStorage.setItem(WAS_SIGNED_IN, "1"); // a later 401 then reads "signed out"
       window.dispatchEvent(new CustomEvent("anycost:signed-in"));
       navigate(next);
     } catch (e) {
@@ -59,3 +60,6 @@ function safeNext(next: string | null): string {
     ? next
     : "/runs";
 }
+
+/** Set in this tab once a sign-in worked: a later 401 is a session that ended, not a first visit. */
+export const WAS_SIGNED_IN = "anycost.was-signed-in";

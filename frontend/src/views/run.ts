@@ -51,6 +51,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
   const artifactsCard = h("section", { class: "card" });
   const sections = h("div", { class: "sections" });
   const error = h("div", { class: "error", hidden: true });
+  const ended = h("div", { class: "error run-ended", hidden: true }); // why it failed / was killed
   const keyFilter = h("input", {
     type: "search",
     name: "keys",
@@ -70,6 +71,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     root,
     error,
     header,
+    ended,
     h(
       "div",
       { class: "toolbar" },
@@ -140,7 +142,10 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
 
   const renderConfig = () => {
     if (!run) return;
-    const flat = flattenConfig(run.config);
+    // the config, and the params a script logged beside it (run.log_params, an import's source)
+    const flat: Record<string, unknown> = { ...flattenConfig(run.config) };
+    for (const [k, v] of Object.entries(run.params ?? {}))
+      if (!k.startsWith(PROVENANCE) && !(k in flat)) flat[k] = v;
     // notes being typed when a status event or a tag change re-renders the card stay as typed
     const box = configCard.querySelector<HTMLTextAreaElement>("textarea[name=notes]");
     const draft = box && box.dataset.saved !== box.value ? box.value : undefined;
@@ -364,10 +369,22 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     renderLatest();
   };
 
+  // A failed run says why: the trainer and the client log an `error` event with the
+  // exception's message, a run stopped by a signal a `killed` one.
+  const renderEnded = async () => {
+    const kind = run?.status === "failed" ? "error" : run?.status === "killed" ? "killed" : null;
+    const last = kind ? (await api.events(id, kind).catch(() => ({ data: [] }))).data.at(-1) : null;
+    const p = (last?.payload ?? {}) as { type?: unknown; message?: unknown };
+    const why = [p.type, p.message].filter((v) => typeof v === "string" && v).join(": ");
+    ended.hidden = !why;
+    ended.textContent = why ? `${run?.status}: ${why}` : "";
+  };
+
   const loadRun = async () => {
     run = await api.getRun(id);
     renderHeader();
     renderConfig();
+    void renderEnded();
   };
 
   const loadAll = async () => {

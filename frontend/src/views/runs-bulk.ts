@@ -7,19 +7,20 @@
 
 import { api } from "../api/client";
 import type { Run } from "../api/types";
+import { count } from "../lib/format";
 import { isTraining } from "../lib/runs";
 import { h, mount } from "../ui/dom";
 
 export function bulkBar(
   selectedRuns: () => Run[],
-  done: (deleted: number[]) => void,
+  done: (deleted: number[], archived?: number[]) => void,
 ): { el: HTMLElement; update: () => void } {
   const el = h("div", { class: "bulk-bar", hidden: true });
   const note = h("span", { class: "muted small bulk-note" });
 
   const addTag = async () => {
     const runs = selectedRuns();
-    const tag = prompt(`Tag for the ${runs.length} selected runs`)?.trim();
+    const tag = prompt(`Tag for the ${count(runs.length, "selected run")}`)?.trim();
     if (!tag) return;
     // each run's tags as the server has them now, not as the table last showed them
     const results = await Promise.allSettled(
@@ -30,18 +31,20 @@ export function bulkBar(
     );
     const failed = results.filter((x) => x.status === "rejected").length;
     note.textContent =
-      `tagged ${runs.length - failed} runs "${tag}"` + (failed ? `; ${failed} failed` : "");
+      `tagged ${count(runs.length - failed, "run")} "${tag}"` +
+      (failed ? `; ${failed} failed` : "");
     done([]);
   };
 
   const archive = async (archived: boolean) => {
     const runs = selectedRuns();
     const results = await Promise.allSettled(runs.map((r) => api.updateRun(r.id, { archived })));
-    const failed = results.filter((x) => x.status === "rejected").length;
+    const changed = runs.filter((_, i) => results[i].status === "fulfilled").map((r) => r.id);
+    const failed = results.length - changed.length;
     note.textContent =
-      `${archived ? "archived" : "restored"} ${runs.length - failed} runs` +
+      `${archived ? "archived" : "restored"} ${count(changed.length, "run")}` +
       (failed ? `; ${failed} failed` : "");
-    done([]);
+    done([], archived ? changed : []);
   };
 
   const remove = async () => {
@@ -61,7 +64,7 @@ export function bulkBar(
     const deleted = gone.filter((_, i) => results[i].status === "fulfilled").map((r) => r.id);
     const failed = results.length - deleted.length; // e.g. 409: a job started meanwhile
     note.textContent =
-      `deleted ${deleted.length} runs` +
+      `deleted ${count(deleted.length, "run")}` +
       (kept ? `; ${kept} still training kept` : "") +
       (failed ? `; ${failed} refused by the server (still training?)` : "");
     done(deleted);

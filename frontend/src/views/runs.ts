@@ -402,8 +402,11 @@ export function runsView(root: HTMLElement, { query }: RouteContext): () => void
   // tag or delete the selected runs (views/runs-bulk.ts)
   const bulk = bulkBar(
     () => runs.filter((r) => selected.has(r.id)),
-    (deleted) => {
+    (deleted, archived = []) => {
       for (const id of deleted) selected.delete(id);
+      // archived runs leave a table of active runs: a selection of rows no longer shown would
+      // still reach Compare
+      if (filters.archived === "exclude") for (const id of archived) selected.delete(id);
       updateCompare();
       reload();
     },
