@@ -129,6 +129,13 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                          "3e-4 × min(1, σ̄ / 0.25) instead of the step at 50k",
                                          ["--policy-lr-final", "0.0003", "--policy-lr-std-ref",
                                           "0.25"]),
+    # The σ-tied rate held the mean KL at 0.006 to 60k and then let it climb to 0.11 (α_μ 9e5)
+    # at a steady rate: the KL is not Adam's step over σ̄ alone. The rate adapted to the
+    # period's mean KL instead (PPO's adaptive-KL rule on the step size), and no step at 50k.
+    "scheduled+policy_lr_kl_adapt": ("the scheduled preset with the policy's rate ÷1.5 after "
+                                     "a period whose mean KL broke ε_μ, ×1.5 (to 3e-4) after one "
+                                     "under ε_μ/2, instead of the step at 50k",
+                                     ["--policy-lr-final", "0.0003", "--policy-lr-kl-adapt"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
@@ -246,6 +253,16 @@ READINGS: list[str] = [
     "early (0.76 at 30k against the preset seed 0's 0.55) and stayed at 0.73–0.83 to end at "
     "0.78 (the preset's: 0.84), its Q_r reading 2.8 high upright; seed 1 ended at 0.82. Not "
     "adopted, ε_μ stays 5e-2.",
+    "The policy's rate tied to σ (policy_lr_std_ref: 3e-4 × min(1, σ̄ / ref), σ̄ the batch's mean "
+    "std, no step at 50k), seed 0, 100k env steps. ref 0.5: the mean KL per period stayed at "
+    "0.004–0.009 up to 60k while the rate fell with σ̄ (2.8e-4 at σ̄ 0.47, 6.6e-5 at 0.11), then "
+    "rose to 0.029, 0.071 and 0.112 at 70k–90k at a steady rate (6–8e-5) and σ̄ (0.10–0.13), α_μ "
+    "climbed to 9e5 and the run fell from 0.846 (70k) to 0.522 / 0.395 (policy mean, full / last "
+    "half) at 100k; ref 0.25: 0.776 / 0.914, sampled 2.23 / 0.75 N, max KL 0.092. Against the "
+    "preset's 0.840 / 0.970 and 1.27 / 0.33 N: not adopted. The KL that breaks the bound grows "
+    "at a fixed rate and σ̄, so Adam's step over σ̄ is not the whole mechanism (the smallest σ, "
+    "upright, weighs most in a KL ∝ 1/σ²); the KL-adapted rate (policy_lr_kl_adapt) acts on the "
+    "measured KL instead.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 

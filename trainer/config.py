@@ -256,6 +256,12 @@ class TrainConfig(BaseModel):
     of the learner's latest batch (None: off). The mean's KL per period is ≈ (Δμ / σ)² with Δμ
     ∝ the rate (Adam's step), so a rate ∝ σ keeps it near constant as σ falls: the schedule of
     policy_lr_final without a step to place by hand, and slower only where σ is small"""
+    policy_lr_kl_adapt: bool = False
+    """adapt the policy's learning rate to the M-step's mean KL, once per KL-reference period:
+    ÷1.5 after a period whose mean KL exceeded ε_μ, ×1.5 (up to the scheduled rate) after one
+    below ε_μ/2. Adam moves the mean about the rate per update whatever α_μ asks, so where σ is
+    small the KL per period stays above ε_μ and α_μ climbs until the policy stops learning; a
+    smaller step instead holds the bound (issue 14)"""
     critic_lr: float = Field(1e-4, gt=0, le=1)
     """Adam learning rate of the critic (Q heads and λ')"""
     lambda_lr: float | None = Field(None, gt=0, le=1)

@@ -30,6 +30,8 @@ from trainer.networks import Critic, GaussianPolicy
 from trainer.replay import SequenceReplay, split_fields
 
 METRICS_EVERY = 10
+KL_ADAPT_FACTOR = 1.5  # policy_lr_kl_adapt's step per KL-reference period (PPO's adaptive-KL rule)
+KL_ADAPT_MIN = 1e-3  # the smallest factor on the scheduled rate
 """the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
 
 UpdateLosses = tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor | None]]
@@ -238,8 +240,12 @@ class Learner:
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
         self.policy_lr = cfg.policy_lr  # in force (it may be scheduled: set_policy_lr)
+        self.policy_lr_unscaled = cfg.policy_lr  # the schedule's, before policy_lr_kl_adapt
         # mean policy std of the latest metrics update (before the first: the initial std)
         self.std_seen: float = cfg.init_std
+        # policy_lr_kl_adapt: the factor on the scheduled rate, and the period's summed mean KL
+        self.policy_lr_scale = 1.0
+        self._kl_period_sum = torch.zeros((), device=self.device)
         # λ' in its own optimiser only when lambda_lr is set; otherwise one optimiser over the
         # whole critic, Table IV's single critic learning rate.
         lambda_params = self.critic.lambda_parameters() if cfg.lambda_lr is not None else []
@@ -301,8 +307,12 @@ class Learner:
         self._optimise(loss_critic, loss_policy, loss_temperature)
         self.duals.kl_step_(aux["kl_mean"], aux["kl_cov"])
         self.updates += 1
+        if self.cfg.policy_lr_kl_adapt:
+            self._kl_period_sum += aux["kl_mean"].detach()
         if self.updates % self.cfg.target_update_period == 0:
             self.update_targets()
+            if self.cfg.policy_lr_kl_adapt:
+                self._adapt_policy_lr()
         if not with_metrics:
             return {}
         metrics = self._metrics(aux)
@@ -385,8 +395,23 @@ class Learner:
         }
 
     def set_policy_lr(self, lr: float) -> None:
-        """The policy's learning rate from the next update on (``policy_lr_at`` of the env step)."""
-        self.policy_lr = self.policy_opt.lr = lr
+        """The policy's learning rate from the next update on (``policy_lr_at`` of the env step),
+        times the KL-adapted factor (1 unless policy_lr_kl_adapt)."""
+        self.policy_lr_unscaled = lr
+        self.policy_lr = lr * self.policy_lr_scale
+        self.policy_opt.lr = self.policy_lr
+
+    def _adapt_policy_lr(self) -> None:
+        """policy_lr_kl_adapt, at the end of a KL-reference period: a smaller step after a period
+        whose mean KL broke ε_μ, a larger one (up to the schedule's) after one well inside it."""
+        kl = self._kl_period_sum.item() / self.cfg.target_update_period  # one sync a period
+        self._kl_period_sum.zero_()
+        eps = self.duals.epsilon_mean
+        if kl > eps:
+            self.policy_lr_scale = max(self.policy_lr_scale / KL_ADAPT_FACTOR, KL_ADAPT_MIN)
+        elif kl < eps / 2:
+            self.policy_lr_scale = min(self.policy_lr_scale * KL_ADAPT_FACTOR, 1.0)
+        self.set_policy_lr(self.policy_lr_unscaled)
 
     # --- targets, actors, checkpoints ---------------------------------------------------------
     def update_targets(self) -> None:
@@ -410,6 +435,7 @@ class Learner:
             **({"lambda_opt": self.lambda_opt.state_dict()} if self.lambda_opt else {}),
             "duals": {k: v.cpu() for k, v in self.duals.state_dict().items()},
             "updates": self.updates,
+            "policy_lr_scale": self.policy_lr_scale,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -426,6 +452,7 @@ class Learner:
             self.lambda_opt.load_state_dict(state["lambda_opt"])
         self.duals.load_state_dict(state["duals"])
         self.updates = int(state["updates"])
+        self.policy_lr_scale = float(state.get("policy_lr_scale", 1.0))  # older checkpoints: 1
 
 
 def _kl_from_uniform(weights: torch.Tensor) -> torch.Tensor:

@@ -5,11 +5,15 @@ the value in force."""
 from __future__ import annotations
 
 import pytest
+import torch
 from pydantic import ValidationError
 from test_smoke import _train
 
 from storage import Store
 from trainer.config import TrainConfig
+from trainer.learner import Learner
+from trainer.methods import get_method
+from trainer.replay import SequenceReplay
 
 
 def test_the_bound_in_force_changes_at_the_configured_step():
@@ -57,6 +61,58 @@ def test_the_policy_learning_rate_can_follow_the_policy_std():
     )
     assert both.policy_lr_at(20, std=0.25) == pytest.approx(5e-5)  # the schedule, then σ's share
     assert TrainConfig(policy_lr=3e-4).policy_lr_at(0, std=0.01) == 3e-4  # off by default
+
+
+def _small_learner(**options) -> Learner:
+    cfg = TrainConfig(task="cartpole-swingup", critic_hidden=(8, 8), policy_hidden=(8, 8),
+                      policy_lr=3e-4, epsilon_mean=0.05, **options)  # fmt: skip
+    replay = SequenceReplay(100, 5, 0, 1, 1, streams=1, seed=0)
+    return Learner(cfg, get_method(cfg), 5, 0, 1, 1, replay, torch.device("cpu"))
+
+
+def test_the_policy_rate_follows_the_mean_kl_of_each_period():
+    """policy_lr_kl_adapt: a period over ε_μ = 0.05 cuts the step by 1.5, one under ε_μ / 2
+    gives it back (never past the schedule's rate), one between leaves it; a checkpoint keeps
+    the factor, so a resumed run steps as it did."""
+    L = _small_learner(policy_lr_kl_adapt=True)
+    period = L.cfg.target_update_period
+
+    def end_period(kl: float) -> float:
+        L._kl_period_sum.fill_(kl * period)
+        L._adapt_policy_lr()
+        return L.policy_opt.lr
+
+    assert end_period(0.08) == pytest.approx(3e-4 / 1.5)
+    assert end_period(0.08) == pytest.approx(3e-4 / 1.5**2)
+    assert end_period(0.04) == pytest.approx(3e-4 / 1.5**2)  # inside the bound: kept
+    assert end_period(0.01) == pytest.approx(3e-4 / 1.5)
+    assert end_period(0.01) == end_period(0.01) == pytest.approx(3e-4)  # capped at the schedule
+    end_period(0.09)
+    L.set_policy_lr(3e-5)  # the schedule's own step still applies, under the factor
+    assert L.policy_opt.lr == L.policy_lr == pytest.approx(3e-5 / 1.5)
+    resumed = _small_learner(policy_lr_kl_adapt=True)
+    resumed.load_state_dict(L.state_dict())
+    resumed.set_policy_lr(3e-5)
+    assert resumed.policy_opt.lr == pytest.approx(3e-5 / 1.5)
+    assert _small_learner().policy_lr_scale == 1.0  # off by default
+
+
+@pytest.mark.slow  # trains
+def test_a_run_whose_mean_kl_breaks_its_bound_takes_smaller_steps(tmp_path):
+    run_id, status, trainer, _ = _train(
+        tmp_path, policy_lr=3e-4, policy_lr_kl_adapt=True, epsilon_mean=1e-12,
+        target_update_period=20, log_every=50,
+    )  # fmt: skip
+    assert status == "succeeded"
+    learner = trainer.learner
+    periods = learner.updates // 20
+    assert periods >= 3 and learner.policy_lr_scale == pytest.approx(1.5**-periods, rel=1e-6)
+    store = Store(f"sqlite:///{tmp_path / 'anycost.db'}", tmp_path)
+    try:
+        rates = store.read_full(run_id, ["mpo/policy_lr"])["mpo/policy_lr"].values
+    finally:
+        store.close()
+    assert rates[-1] < rates[0] <= 3e-4 and (rates[1:] <= rates[:-1]).all()
 
 
 @pytest.mark.slow  # trains
