@@ -528,6 +528,12 @@ def test_a_script_run_that_failed_says_why_and_shows_its_logged_params(
         wait_for(lambda: "data.points" in config.inner_text(), 10, "the logged param")
         assert "256" in config.locator("tr", has_text="data.points").inner_text()
         assert "lr" in config.inner_text()
+        # a script's run: no trainer rollouts, viewers or evaluation to offer
+        assert page.locator(".rerun-card").is_hidden()
+        assert (
+            page.locator("text=No evaluation yet.").count() == 0
+            or page.locator("text=No evaluation yet.").is_hidden()
+        )
     finally:
         dashboard.api.delete(f"/api/runs/{run_id}")
 

@@ -66,7 +66,8 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
     }, 200),
   });
   const rerun = rerunCard(id); // open in Rerun, λ heatmaps (views/run-rerun.ts)
-  cards.append(configCard, latestCard, artifactsCard, rerun.el, viserCard(id).el); // views/run-viser.ts
+  const viser = viserCard(id); // views/run-viser.ts
+  cards.append(configCard, latestCard, artifactsCard, rerun.el, viser.el);
   mount(
     root,
     error,
@@ -207,6 +208,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
           )
         : h("p", { class: "muted" }, "No evaluation yet."),
     );
+    latestCard.hidden = !rows.length && !run?.task; // a script's run without eval keys
   };
 
   const renderArtifacts = async () => {
@@ -382,6 +384,9 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
 
   const loadRun = async () => {
     run = await api.getRun(id);
+    // Rollouts, λ heatmaps and live viewers come from the trainer: a run a script logged (or an
+    // import) has no task, and none of them
+    rerun.el.hidden = viser.el.hidden = !run.task;
     renderHeader();
     renderConfig();
     void renderEnded();
