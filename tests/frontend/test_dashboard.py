@@ -529,11 +529,8 @@ def test_a_script_run_that_failed_says_why_and_shows_its_logged_params(
         assert "256" in config.locator("tr", has_text="data.points").inner_text()
         assert "lr" in config.inner_text()
         # a script's run: no trainer rollouts, viewers or evaluation to offer
-        assert page.locator(".rerun-card").is_hidden()
-        assert (
-            page.locator("text=No evaluation yet.").count() == 0
-            or page.locator("text=No evaluation yet.").is_hidden()
-        )
+        assert page.locator(".rerun-card").is_hidden() and page.locator(".viser-card").is_hidden()
+        assert not page.get_by_text("No evaluation yet.").is_visible()
     finally:
         dashboard.api.delete(f"/api/runs/{run_id}")
 
