@@ -528,6 +528,7 @@ def test_a_script_run_that_failed_says_why_and_shows_its_logged_params(
         wait_for(lambda: "data.points" in config.inner_text(), 10, "the logged param")
         assert "256" in config.locator("tr", has_text="data.points").inner_text()
         assert "lr" in config.inner_text()
+        assert "experiment scripts" in page.locator(".run-header .meta").inner_text()
         # a script's run: no trainer rollouts, viewers or evaluation to offer
         assert page.locator(".rerun-card").is_hidden() and page.locator(".viser-card").is_hidden()
         assert not page.get_by_text("No evaluation yet.").is_visible()

@@ -31,8 +31,9 @@ router = APIRouter(tags=["runs"])  # paths: storage/protocol.py, which the track
 def run_detail(store: Store, run_id: int) -> RunDetail:
     run = store.get_run(run_id)
     return RunDetail(
-        **run.to_dict(), summary=store.metric_summary(run_id), params=store.get_params(run_id)
-    )
+        **run.to_dict(), summary=store.metric_summary(run_id), params=store.get_params(run_id),
+        experiment=store.get_experiment(run.experiment_id).name,
+    )  # fmt: skip
 
 
 @router.post(RUNS, status_code=status.HTTP_201_CREATED)

@@ -83,6 +83,8 @@ class RunPublic(BaseModel):
 class RunDetail(RunPublic):
     params: dict[str, str] = Field(default_factory=dict)
     """the flattened config (and logged params), as stored for filtering"""
+    experiment: str | None = None
+    """the name of the run's experiment"""
 
 
 class RunFacetsPublic(BaseModel):

@@ -1250,6 +1250,8 @@ export interface components {
             created_at: string;
             /** Ended At */
             ended_at: string | null;
+            /** Experiment */
+            experiment?: string | null;
             /** Experiment Id */
             experiment_id: number;
             /** Id */

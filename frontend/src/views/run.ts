@@ -102,6 +102,7 @@ export function runView(root: HTMLElement, { params, query }: RouteContext): () 
         "div",
         { class: "meta" },
         [
+          ["experiment", run.experiment],
           ["task", run.task],
           ["method", run.method],
           ["seed", run.seed],

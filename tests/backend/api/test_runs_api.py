@@ -26,6 +26,7 @@ def test_create_and_get_run(client: TestClient, make_run: MakeRun) -> None:
     assert got["params"] == {"alpha": "0.001", "mpo.epsilon": "0.1"}
     assert got["summary"] == {}
     assert client.get("/api/experiments").json()["data"][0]["name"] == "default"
+    assert got["experiment"] == "default"  # the run page names it
 
 
 def test_unknown_run_is_404(client: TestClient) -> None:
