@@ -136,6 +136,13 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                      "a period whose mean KL broke ε_μ, ×1.5 (to 3e-4) after one "
                                      "under ε_μ/2, instead of the step at 50k",
                                      ["--policy-lr-final", "0.0003", "--policy-lr-kl-adapt"]),
+    # The unconstrained agent (Table I's other column) with the KL-adapted rate: the step at 50k
+    # came before its balance was learned (Table I's seed 1 learned it only at 90k). Options
+    # after the script's own take precedence, so --method here replaces its constrained.
+    "unconstrained+policy_lr_kl_adapt": ("the unconstrained method on the scheduled preset with "
+                                         "the KL-adapted policy rate instead of the step at 50k",
+                                         ["--method", "unconstrained", "--policy-lr-final",
+                                          "0.0003", "--policy-lr-kl-adapt"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
@@ -263,6 +270,13 @@ READINGS: list[str] = [
     "at a fixed rate and σ̄, so Adam's step over σ̄ is not the whole mechanism (the smallest σ, "
     "upright, weighs most in a KL ∝ 1/σ²); the KL-adapted rate (policy_lr_kl_adapt) acts on the "
     "measured KL instead.",
+    "The KL-adapted policy rate (policy_lr_kl_adapt, no step at 50k), constrained, 2 seeds, 100k "
+    "env steps: the mean KL per period held at 0.038–0.044 from 40k on (ε_μ 0.05) with α_μ at "
+    "its floor (≤ 0.023) — the rate settled at 1.1–1.7e-4 instead of falling to 3e-5 — and "
+    "neither seed fell (best 0.853 at 90k, 0.851 at 50k). Policy-mean reward 0.832 / 0.965 and "
+    "0.829 / 0.945, sampled penalty 1.55 / 0.81 and 1.30 / 0.13 N, against the preset's seeds "
+    "0.840 / 0.970 and 0.848 / 0.985, 1.27 and 1.37 N (results/table1_cartpole_100k_policy_lr."
+    "md): it removes the hand-placed step without measuring better on the constrained agent.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
