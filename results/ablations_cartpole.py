@@ -145,12 +145,17 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                           "0.0003", "--policy-lr-kl-adapt"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
-# The preset's policy learning rate falls to 3e-5 at 50k since the policy_lr screen; every row
-# measured without that schedule keeps 3e-4 throughout (a variant named plr+… runs on the
-# preset as it is).
+# Each row keeps the policy rate it was measured with, whatever the preset says now: the rows
+# before the policy_lr screen ran at 3e-4 throughout, the plr+… rows with the fall to 3e-5 at
+# 50k (the preset from then until the KL-adapted rate, policy_lr_kl_adapt, replaced it).
+PLR_STEP = ["--policy-lr-final", "0.00003", "--policy-lr-after", "50000"]
 VARIANTS = {
-    name: (what, options if "--policy-lr-final" in options or name.startswith("plr+") else
-           ["--policy-lr-final", "0.0003", *options])
+    name: (what, options if "--policy-lr-kl-adapt" in options else [
+        "--no-policy-lr-kl-adapt",
+        *(PLR_STEP if name.startswith("plr+") else
+          [] if "--policy-lr-final" in options else ["--policy-lr-final", "0.0003"]),
+        *options,
+    ])
     for name, (what, options) in VARIANTS.items()
 }  # fmt: skip
 

@@ -93,12 +93,14 @@ CPU_DEPARTURES: dict[str, str] = {
     "seed 1 never learned the swing-up. In results/ablations_cartpole.md (50k steps, seeds 0 "
     "and 1) the schedule's sampled last-half penalty was 0.20 and 0.24 N against 1.64 N (mean) "
     "with 1e-5 throughout",
-    "policy_lr_final": "on cartpole the policy's learning rate falls from 3e-4 to 3e-5 at env "
-    "step 50k, once the swing-up is learned: Adam moves the mean a near-fixed distance per "
-    "update, a KL that grows as σ falls, past ε_μ, and α_μ then climbed to 1e5 and the reward "
-    "fell (0.48 at 80k). With the fall (results/ablations_cartpole.md, seed 0, 100k steps) the "
-    "mean KL stayed ≤ 0.004, α_μ at its floor, and the run ended at 0.840 (policy mean) against "
-    "the preset's 0.782 without it",
+    "policy_lr_kl_adapt": "on cartpole the policy's learning rate follows the M-step's mean KL "
+    "(÷1.5 after a period over ε_μ, ×1.5 back after one under ε_μ/2): Adam moves the mean a "
+    "near-fixed distance per update, a KL that grows as σ falls, past ε_μ, and α_μ then climbed "
+    "to 1e5 and the reward fell (0.48 at 80k). A fixed fall to 3e-5 at 50k held the constrained "
+    "agent but came before the unconstrained agent had learned its balance (last half 0.920, "
+    "results/table1_cartpole_100k_policy_lr.md); adapted, the KL held at ≈ 0.04 with α_μ at its "
+    "floor and the unconstrained agent reached 0.997 / 0.989 (last half, sampled, 2 seeds) with "
+    "the constrained one within a seed's swing of the fixed fall (results/ablations_cartpole.md)",
     "retrace": "off on cartpole: uncorrected n-step targets over each replayed sequence instead "
     "of Eq. 7's traces; with one actor the replay is old data and min(1, π/b) ≈ 0.3–0.7 cut the "
     "targets to 1–2 steps",
@@ -113,8 +115,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "epsilon_mean": 5e-2,
         "epsilon_cov_final": 1e-3,
         "epsilon_cov_after": 25_000,
-        "policy_lr_final": 3e-5,
-        "policy_lr_after": 50_000,
+        "policy_lr_kl_adapt": True,
         "num_samples": 10,
         "retrace": False,
         "epsilon_penalty": 1e-2,

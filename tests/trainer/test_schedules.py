@@ -42,9 +42,9 @@ def test_the_policy_learning_rate_changes_at_the_configured_step():
     assert cfg.policy_lr_at(0) == cfg.policy_lr_at(49_999) == 3e-4
     assert cfg.policy_lr_at(50_000) == cfg.policy_lr_at(10**6) == 3e-5
     assert TrainConfig(task="humanoid-stand").policy_lr_at(10**6) == 3e-4  # no schedule
-    # the cartpole preset's: 3e-4 while the swing-up is learned, 3e-5 from 50k
+    # the cartpole preset adapts its rate to the mean KL instead of a step (policy_lr_kl_adapt)
     cartpole = TrainConfig(task="cartpole-swingup")
-    assert cartpole.policy_lr_at(49_999) == 3e-4 and cartpole.policy_lr_at(50_000) == 3e-5
+    assert cartpole.policy_lr_kl_adapt and cartpole.policy_lr_at(10**6) == 3e-4
     with pytest.raises(ValidationError, match="policy_lr_after: needs policy_lr_final"):
         TrainConfig(task="humanoid-stand", policy_lr_after=20_000)
 

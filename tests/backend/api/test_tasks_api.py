@@ -21,5 +21,5 @@ def test_each_task_carries_its_preset(client: TestClient) -> None:
     by_name = {t["name"]: t for t in client.get("/api/tasks").json()["data"]}
     cartpole = by_name["cartpole-swingup"]["preset"]
     assert cartpole["policy_lr"] == 3e-4 and cartpole["critic_lr"] == 1e-3
-    assert cartpole["policy_lr_final"] == 3e-5 and cartpole["policy_lr_after"] == 50_000
+    assert cartpole["policy_lr_kl_adapt"] is True
     assert "grad_clip" not in cartpole  # the config's own default serves every task
