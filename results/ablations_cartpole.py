@@ -282,6 +282,16 @@ READINGS: list[str] = [
     "0.829 / 0.945, sampled penalty 1.55 / 0.81 and 1.30 / 0.13 N, against the preset's seeds "
     "0.840 / 0.970 and 0.848 / 0.985, 1.27 and 1.37 N (results/table1_cartpole_100k_policy_lr."
     "md): it removes the hand-placed step without measuring better on the constrained agent.",
+    "The unconstrained agent with the KL-adapted rate (unconstrained+policy_lr_kl_adapt), 2 "
+    "seeds, 100k env steps: sampled reward 0.856 / 0.997 and 0.850 / 0.989 (full / last half), "
+    "penalty 3.53 / 3.32 and 3.21 / 2.25 N, σ upright 0.34 / 0.31, against Table I's "
+    "unconstrained seeds with the fall to 3e-5 at 50k (results/table1_cartpole_100k_policy_lr.md: "
+    "0.780 and 0.844 full, 0.920 last half on average): the fixed fall came before the "
+    "unconstrained agent had learned its balance, the adapted rate keeps 3e-4 while its KL stays "
+    "inside ε_μ. This meets issue 14's unconstrained target (last half ≥ 0.98) and makes Table "
+    "I's baseline what the paper's is (1.000 last half), so the preset takes policy_lr_kl_adapt "
+    "for both columns; the constrained column is within a seed's swing of the fixed fall "
+    "(reading above). Table I at 100k with it: results/table1_cartpole_100k_kl_adapt.md.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
