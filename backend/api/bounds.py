@@ -125,7 +125,10 @@ def parse_ids(items: list[str], name: str) -> list[int]:
     ids = []
     for item in items:
         item = item.strip()
-        if not (item.isascii() and item.isdigit()) or int(item) > MAX_ID:
+        # the length first: int() refuses a text of over 4300 digits (zeros too) with a
+        # ValueError, a 500; an id of more digits than MAX_ID's is none, padded or not
+        too_long = len(item) > len(str(MAX_ID))
+        if not (item.isascii() and item.isdigit()) or too_long or int(item) > MAX_ID:
             msg = f"{item[:40]!r} is not a run id (an integer from 0 to {MAX_ID})"
             raise RequestValidationError(field_error(["query", name], msg, "int_parsing"))
         ids.append(int(item))

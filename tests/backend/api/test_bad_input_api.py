@@ -65,6 +65,7 @@ def test_ids_in_range_but_unknown_are_404(client: TestClient) -> None:
 BAD_FILTERS = [
     (f"run_ids=1,{2**64}", "run_ids"),
     ("run_ids=1,²", "run_ids"),  # a Unicode digit: str.isdigit() says yes, int() says no
+    ("run_ids=" + "0" * 5000, "run_ids"),  # past int()'s 4300 digits (the fuzz found a 500)
     (f"experiment_id={2**63}", "experiment_id"),
     (f"offset={2**64}", "offset"),
     ("task=a%00b", "task"),
@@ -86,6 +87,8 @@ BAD_QUERIES = [
     (f"/api/runs/1/metrics?after_step={2**64}", "after_step"),
     (f"/api/runs/1/events?after_id={2**64}", "after_id"),
     (f"/api/metrics?run_ids={2**64}", "run_ids"),
+    ("/api/jobs?run_ids=" + "0" * 5000, "run_ids"),
+    ("/api/jobs?run_ids=1,x", "run_ids"),
 ]
 
 
