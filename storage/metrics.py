@@ -370,16 +370,19 @@ def summary(
     return out
 
 
-def keys_of_runs(conn: Connection, run_ids: Sequence[int]) -> list[str]:
-    """Every metric key that any of the runs has, sorted (one index scan, no values read)."""
-    q = select(L.c.key).where(L.c.run_id.in_(list(run_ids))).distinct().order_by(L.c.key)
-    return list(conn.execute(q).scalars())
-
-
-def last_steps(conn: Connection, run_ids: Sequence[int]) -> dict[int, int]:
-    """Per run: the highest step of any of its metrics (runs without metrics left out)."""
-    q = select(L.c.run_id, func.max(L.c.step)).where(L.c.run_id.in_(list(run_ids)))
-    return {r: int(s) for r, s in conn.execute(q.group_by(L.c.run_id))}
+def keys_and_last_steps(
+    conn: Connection, run_ids: Sequence[int]
+) -> tuple[list[str], dict[int, int]]:
+    """Every metric key any of the runs has (sorted) and each run's highest step of any metric
+    (runs without metrics left out): one read of the summary rows' keys and steps, no values."""
+    keys: set[str] = set()
+    last: dict[int, int] = {}
+    for run_id, key, step in conn.execute(
+        select(L.c.run_id, L.c.key, L.c.step).where(L.c.run_id.in_(list(run_ids)))
+    ):
+        keys.add(key)
+        last[run_id] = max(last.get(run_id, step), step)
+    return sorted(keys), last
 
 
 def keys(conn: Connection, run_id: int) -> list[str]:

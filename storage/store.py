@@ -404,12 +404,13 @@ class Store:
             out = metrics.summary(conn, ids, keys)
         return out[run_id] if isinstance(run_id, int) else out
 
-    def metric_keys_of(self, run_ids: Sequence[int]) -> tuple[list[str], dict[int, int]]:
+    def metric_keys_and_last_steps(
+        self, run_ids: Sequence[int]
+    ) -> tuple[list[str], dict[int, int]]:
         """Every metric key any of these runs has, sorted (a page's column choices), and each
         run's highest step of any metric (its progress, whichever keys a summary kept)."""
         with self.engine.connect() as conn:
-            ids = list(run_ids)
-            return metrics.keys_of_runs(conn, ids), metrics.last_steps(conn, ids)
+            return metrics.keys_and_last_steps(conn, list(run_ids))
 
     def metric_keys(self, run_id: int) -> list[str]:
         with self.engine.connect() as conn:

@@ -30,9 +30,9 @@ from trainer.networks import Critic, GaussianPolicy
 from trainer.replay import SequenceReplay, split_fields
 
 METRICS_EVERY = 10
+"""the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
 KL_ADAPT_FACTOR = 1.5  # policy_lr_kl_adapt's step per KL-reference period (PPO's adaptive-KL rule)
 KL_ADAPT_MIN = 1e-3  # the smallest factor on the scheduled rate
-"""the training loop computes learner metrics on every METRICS_EVERY-th update (see loop.py)"""
 
 UpdateLosses = tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor | None]]
 """critic loss (Eqs. 7 + β·8), policy loss (Eqs. 10–12), temperature loss (Eq. 9's dual), and

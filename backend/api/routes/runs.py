@@ -62,7 +62,7 @@ def list_runs(
     ids = [r.id for r in runs]
     keys = [k for k in summary_keys.split(",") if k] if summary_keys is not None else None
     summaries = store.metric_summary(ids, keys) if runs else {}
-    metric_keys, last = store.metric_keys_of(ids) if runs else ([], {})
+    metric_keys, last = store.metric_keys_and_last_steps(ids) if runs else ([], {})
     data = [
         RunPublic(**r.to_dict(), summary=summaries.get(r.id, {}), last_step=last.get(r.id))
         for r in runs
