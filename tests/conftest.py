@@ -25,6 +25,8 @@ from support.server import ServerProcess
 from storage import Store
 from storage.migrate import upgrade
 
+pytest_plugins = ["support.timeline"]  # ANYCOST_TEST_TIMELINE: where the suite's time goes
+
 PG_ENV = "ANYCOST_TEST_POSTGRES_URL"
 PG_SKIP_REASON = f"PostgreSQL tests need {PG_ENV} (e.g. postgresql://postgres@127.0.0.1:5432/test)"
 

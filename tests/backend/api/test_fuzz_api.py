@@ -1,5 +1,6 @@
 """Schema-driven fuzz of every operation of /openapi.json against a real `anycost serve`, on SQLite
-and on PostgreSQL, with the API token unset and set (bench/fuzz.py's harness, bounded in time).
+and on PostgreSQL with the API token unset, on SQLite with it set (bench/fuzz.py's harness,
+bounded in time).
 
 What a user relies on: no request, however malformed, gets a 5xx; no request the schema calls
 invalid is accepted with a 2xx; with a token, no operation that declares the bearer scheme answers
@@ -26,16 +27,19 @@ import fuzz  # noqa: E402  (bench/fuzz.py: the harness the bench script runs too
 
 pytestmark = pytest.mark.slow  # a real `anycost serve` per case
 
-# Seconds of fuzzing per case: about a minute per database in all, less with the token (the
-# token only adds the auth check; the input handling is the same code).
+# Seconds of fuzzing per case: 45 s open on each database, 15 s with the token on SQLite only.
+# The token only adds the auth check, which answers before any handler reads the database: the
+# same check on PostgreSQL would fuzz the same code a second time (the suite has a time budget).
 OPEN_S, TOKEN_S = 45, 15
+CASES = [
+    pytest.param("sqlite", False, OPEN_S, id="open-sqlite"),
+    pytest.param("postgresql", False, OPEN_S, id="open-postgresql"),
+    pytest.param("sqlite", True, TOKEN_S, id="token-sqlite"),
+]
 
 
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize("database", ["sqlite", "postgresql"])
-@pytest.mark.parametrize(
-    ("with_token", "seconds"), [(False, OPEN_S), (True, TOKEN_S)], ids=["open", "token"]
-)
+@pytest.mark.parametrize(("database", "with_token", "seconds"), CASES)
 def test_fuzzing_every_operation_finds_no_server_error_and_no_accepted_invalid_data(
     database: str, with_token: bool, seconds: int, tmp_path: Path, request: pytest.FixtureRequest
 ) -> None:

@@ -52,8 +52,12 @@ def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., Tes
     )  # fmt: skip
     ray = JobSubmissionClient(ray_head)
 
-    # a tiny job runs on the cluster to succeeded, its metrics in the store, its log copied
+    # Two jobs at once (the head has 2 CPUs, one each): one to succeed, one to cancel. Each
+    # waits seconds on Ray's job driver and the trainer's imports; side by side they overlap.
     job = client.post("/api/jobs", json={"config": tiny()}).json()
+    job_to_cancel = client.post("/api/jobs", json={"config": long_job()}).json()
+
+    # the tiny job runs on the cluster to succeeded, its metrics in the store, its log copied
     done = wait_state(client, job["id"], ("succeeded", "failed", "cancelled"), timeout=200)
     logs = client.get(f"/api/jobs/{job['id']}/logs", params={"tail": 50}).json()["lines"]
     assert done["state"] == "succeeded", logs
@@ -67,7 +71,7 @@ def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., Tes
     assert run["status"] == "succeeded" and run["summary"]["eval/reward"]["step"] == 300
 
     # cancel maps onto stop_job: SIGTERM, the trainer checkpoints, the Ray job ends STOPPED
-    job = client.post("/api/jobs", json={"config": long_job()}).json()
+    job = job_to_cancel
     wait_step(client, job["id"], 100, timeout=200)
     client.post(f"/api/jobs/{job['id']}/cancel")
     ended = wait_state(client, job["id"], ("cancelled", "failed", "succeeded"), timeout=40)

@@ -32,9 +32,11 @@ ENV = {
     "ANYCOST_CANCEL_GRACE": "20",
 }
 # small networks (tests/trainer/test_smoke.py FAST), few updates, a checkpoint every 50 steps.
-# ~600 steps/s: 600 steps leave each kill (at most ~200 steps past the last stop) hundreds of
-# steps of margin, so the trainer is still mid-job when its server dies, however fast it runs.
-STEPS = 600
+# ~600 steps/s. A kill lands up to ~1 s of steps after the step the test waited for (the
+# trainer's metric flush, the poll, a loaded server's reply): 600 steps once let the second
+# attempt finish before its server died (no SIGTERM line, with the fuzz loading both cores);
+# 2000 leave each kill seconds of margin, so the trainer is still mid-job when its server dies.
+STEPS = 2000
 JOB = tiny(
     steps=STEPS, learning_starts=50, log_every=25, checkpoint_every=50, eval_every=STEPS,
     updates_per_step=0.25, policy_hidden=[32, 32], critic_hidden=[32, 32], seq_len=3,
