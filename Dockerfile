@@ -37,16 +37,20 @@ COPY pyproject.toml uv.lock README.md ./
 RUN uv export --frozen --no-dev --no-hashes --no-emit-project \
         $(for e in $EXTRAS; do printf -- '--extra %s ' "$e"; done) -o /tmp/requirements.txt \
  && grep -v '^torch==' /tmp/requirements.txt > /tmp/requirements-no-torch.txt \
- && uv pip install --system --no-cache "torch==${TORCH_VERSION}" \
+ && uv pip install --system --no-cache --compile-bytecode "torch==${TORCH_VERSION}" \
         --index-url "https://download.pytorch.org/whl/${TORCH_VARIANT}" \
- && uv pip install --system --no-cache -r /tmp/requirements-no-torch.txt
+ && uv pip install --system --no-cache --compile-bytecode -r /tmp/requirements-no-torch.txt
 
 COPY backend backend
 COPY trainer trainer
 COPY storage storage
 COPY --from=dashboard /src/frontend/dist frontend/dist
 # editable: the server finds frontend/dist and launches `python -m trainer` from /app
+# Bytecode compiled at build (--compile-bytecode above, compileall here): the user the server
+# runs as cannot write site-packages or /app, so without it every trainer the server launches
+# would compile torch's and its own sources again (seconds of each job's start).
 RUN uv pip install --system --no-cache --no-deps -e . \
+ && python -m compileall -q backend trainer storage \
  && useradd --create-home --uid 1000 anycost \
  && mkdir -p /data && chown anycost /data
 USER anycost

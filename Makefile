@@ -24,9 +24,14 @@ test-fast: setup
 	$(UV) run pytest -n auto -m "not slow"
 	@if [ -d frontend/node_modules ]; then cd frontend && $(NPM) test --silent; fi
 
+# --compile-bytecode: every trainer, server and test process imports torch, dm-control and
+# SQLAlchemy. Python caches their bytecode only where it may write it (not where
+# PYTHONDONTWRITEBYTECODE is set, as on this project's machines, nor in a read-only
+# site-packages), else each process compiles ~1,500 source files again: 4 s of a 9 s tiny
+# training job. Compiled once here (a minute of CPU in a new .venv, a second after that).
 setup:
 	@command -v uv >/dev/null 2>&1 || python3 -m uv --version >/dev/null 2>&1 || python3 -m pip install --quiet uv
-	$(UV) sync --frozen
+	$(UV) sync --frozen --compile-bytecode
 
 frontend:
 	@if [ -f frontend/package.json ]; then \
