@@ -143,6 +143,27 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                                          "the KL-adapted policy rate instead of the step at 50k",
                                          ["--method", "unconstrained", "--policy-lr-final",
                                           "0.0003", "--policy-lr-kl-adapt"]),
+    # On the KL-adapted preset (Table I at 100k: results/table1_cartpole_100k_kl_adapt.md), the two
+    # screens of hypotheses 3 and 4 that ran on the old, collapsing learner, again: constrained
+    # seed 0 ended with λ''s raw output at 773 (λ'_max is 6.9) and a policy mean that spends
+    # 0.8 N over the last half while it balances (a cost signal too weak near a = 0?).
+    "kl+antiwindup": ("the KL-adapted preset with λ''s raw output pulled back into its clamp",
+                      ["--policy-lr-kl-adapt", "--lambda-antiwindup"]),
+    "kl+exact_cost": ("the KL-adapted preset with the known immediate cost |10u| added exactly "
+                      "to the cost heads (they learn Q_c − c(a))",
+                      ["--policy-lr-kl-adapt", "--exact-immediate-cost"]),
+    # Neither did better (both below the preset's seed 0). What every constrained run shows
+    # instead: λ' off its upper clamp in balance states (0–2 % there), σ upright 0.03–0.04, and
+    # still a policy mean that spends 0.8–0.9 N over the last half at reward 0.92–0.95. Where the
+    # bound holds λ' falls to λ'_min = −5, so Q_λ' weighs the reward by σ(−5)·… = 0.007: the
+    # policy then minimises a learned Q_c alone until the bound breaks and λ' swings back. A
+    # higher floor keeps the reward's weight at σ(λ'_min): 0.12 at −2, 0.5 at 0.
+    "kl+lambda_min_-2": ("the KL-adapted preset with λ'_min = −2 (the reward's weight never "
+                         "below σ(−2) = 0.12 in Q_λ')",
+                         ["--policy-lr-kl-adapt", "--lambda-min", "-2"]),
+    "kl+lambda_min_0": ("the KL-adapted preset with λ'_min = 0 (λ ≥ 1: the reward weighs at "
+                        "least as much as the cost)",
+                        ["--policy-lr-kl-adapt", "--lambda-min", "0"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # Each row keeps the policy rate it was measured with, whatever the preset says now: the rows

@@ -20,6 +20,7 @@ import pytest
 from support.jobs import RAY_NETNS_ENV as INNER
 from support.paths import REPO
 from support.patience import patient
+from support.timeline import ENV as TIMELINE
 
 pytestmark = pytest.mark.slow  # a Ray head, a backend and trainers
 
@@ -35,7 +36,7 @@ def test_ray_executor(tmp_path: Path) -> None:
     if probe.returncode != 0:
         pytest.skip(f"cannot create a network namespace (needs root): {probe.stderr.strip()}")
     env = {
-        **os.environ,
+        **{k: v for k, v in os.environ.items() if k != TIMELINE},  # the inner run is this test's
         INNER: "1",
         "RAY_AUTH_TOKEN": secrets.token_hex(32),  # this test's own token (token auth stays on)
         "RAY_USAGE_STATS_ENABLED": "0",
