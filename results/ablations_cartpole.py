@@ -154,7 +154,7 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                       ["--policy-lr-kl-adapt", "--exact-immediate-cost"]),
     # Neither did better (both below the preset's seed 0). What every constrained run shows
     # instead: λ' off its upper clamp in balance states (0–2 % there), σ upright 0.03–0.04, and
-    # still a policy mean that spends 0.8–0.9 N over the last half at reward 0.92–0.95. Where the
+    # still a policy mean that spends 0.76–0.93 N over the last half at reward 0.92–0.97. Where the
     # bound holds λ' falls to λ'_min = −5, so Q_λ' weighs the reward by σ(−5)·… = 0.007: the
     # policy then minimises a learned Q_c alone until the bound breaks and λ' swings back. A
     # higher floor keeps the reward's weight at σ(λ'_min): 0.12 at −2, 0.5 at 0.
@@ -313,6 +313,22 @@ READINGS: list[str] = [
     "I's baseline what the paper's is (1.000 last half), so the preset takes policy_lr_kl_adapt "
     "for both columns; the constrained column is within a seed's swing of the fixed fall "
     "(reading above). Table I at 100k with it: results/table1_cartpole_100k_kl_adapt.md.",
+    "Anti-windup and the exact immediate cost again, on the KL-adapted preset (seed 0, 100k env "
+    "steps, 26 min each side by side). kl+antiwindup held λ''s raw output at 7.2 (the preset's "
+    "seed 0 ended at 773, λ'_max 6.9) but ended at 0.803 / 0.938 (policy mean, full / last half), "
+    "sampled 2.41 / 1.13 N, with λ' at its upper clamp in 19 % of the balance states (0 % in the "
+    "preset's); kl+exact_cost was ahead at 50k (0.854, sampled 1.29 N) and ended at 0.815 / 0.920, "
+    "1.69 / 1.01 N. Against the preset's seed 0 (0.832 / 0.965, 1.55 / 0.81 N): neither adopted. "
+    "In all three the policy mean spends 0.76–0.93 N over the last half while σ upright is "
+    "0.03–0.04: the last half's penalty is the mean's, not the noise's.",
+    "A higher floor for λ' (seed 0, 100k env steps, 18 min each side by side). kl+lambda_min_-2 "
+    "made the balance cheap from 50k on (sampled last half 0.16–0.39 N, policy mean 0.003–0.13 "
+    "N) but not precise: last-half reward 0.81–0.95 and 0.806 at 100k (policy mean), under the "
+    "bound r̄ = 0.9, full episode 0.746 / 1.52 N; λ' sat at its upper clamp in 31 % of the "
+    "balance states. kl+lambda_min_0 ended at 0.814 / 0.968, sampled 1.74 / 0.60 N (best 0.849 "
+    "at 60k). Against the preset's seed 0 (0.832 / 0.965, 1.55 / 0.81 N): neither adopted; "
+    "λ'_min stays −5. The cheap balance at −2 is the trade the constraint should make, bought "
+    "here with a reward below the bound.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
