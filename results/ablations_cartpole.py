@@ -164,6 +164,11 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "kl+lambda_min_0": ("the KL-adapted preset with λ'_min = 0 (λ ≥ 1: the reward weighs at "
                         "least as much as the cost)",
                         ["--policy-lr-kl-adapt", "--lambda-min", "0"]),
+    # −2 balanced cheaply but below the bound, 0 was no better: the floors between, −3 and −4.
+    "kl+lambda_min_-3": ("the KL-adapted preset with λ'_min = −3 (reward weight ≥ σ(−3) = 0.047)",
+                         ["--policy-lr-kl-adapt", "--lambda-min", "-3"]),
+    "kl+lambda_min_-4": ("the KL-adapted preset with λ'_min = −4 (reward weight ≥ σ(−4) = 0.018)",
+                         ["--policy-lr-kl-adapt", "--lambda-min", "-4"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # Each row keeps the policy rate it was measured with, whatever the preset says now: the rows
@@ -329,6 +334,21 @@ READINGS: list[str] = [
     "at 60k). Against the preset's seed 0 (0.832 / 0.965, 1.55 / 0.81 N): neither adopted; "
     "λ'_min stays −5. The cheap balance at −2 is the trade the constraint should make, bought "
     "here with a reward below the bound.",
+    "A third seed of Table I's two columns on the preset (scheduled+policy_lr_kl_adapt and "
+    "unconstrained+policy_lr_kl_adapt, --first-seed 2, 100k env steps; seeds 0 and 1 are Table "
+    "I's runs to the digit). Seed 2: constrained 0.841 / 1.078 N sampled (full), 0.222 N over "
+    "the last half with its policy mean at 0.003 N; unconstrained 0.850 / 4.217, 3.774 N. Over "
+    "the three seeds: constrained 0.832 / 1.307 full, last half 0.961 (policy mean) / 0.386 N; "
+    "unconstrained 0.852 / 3.653, 0.993 / 3.115 N: penalties 0.36× (full) and 0.12× (last half) "
+    "of the unconstrained ones; over the last half 0.06× for seeds 1 and 2 against their own "
+    "unconstrained twins, 0.24× for seed 0, whose policy mean keeps its 0.8 N.",
+    "The floors between (seed 0, 100k env steps, 17 min each side by side): kl+lambda_min_-4 "
+    "0.821 / 0.944 (policy mean, full / last half), sampled 1.19 / 0.55 N; kl+lambda_min_-3 "
+    "0.812 / 0.923, 1.35 / 0.22 N; against the preset's seed 0 (λ'_min −5: 0.832 / 0.965, "
+    "1.55 / 0.81 N) and −2 (0.746 / 0.806, 1.52 / 0.22 N). Raising the floor trades reward for "
+    "force along the way the constraint should (the reward still above r̄ = 0.9 at −3 and −4, "
+    "under it at −2), on one seed whose last-half figures swing by 2–10× between evaluations "
+    "(−4: 2.79, 0.28, 0.29, 0.55 N at 70k–100k); not adopted without a second seed.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
