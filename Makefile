@@ -28,10 +28,13 @@ test-fast: setup
 # SQLAlchemy. Python caches their bytecode only where it may write it (not where
 # PYTHONDONTWRITEBYTECODE is set, as on this project's machines, nor in a read-only
 # site-packages), else each process compiles ~1,500 source files again: 4 s of a 9 s tiny
-# training job. Compiled once here (a minute of CPU in a new .venv, a second after that).
+# training job. Compiled once here (a minute of CPU in a new .venv, a second after that), and
+# this repo's own packages too (a file edited since is compiled again in memory: Python checks
+# each .pyc against its source).
 setup:
 	@command -v uv >/dev/null 2>&1 || python3 -m uv --version >/dev/null 2>&1 || python3 -m pip install --quiet uv
 	$(UV) sync --frozen --compile-bytecode
+	$(UV) run --no-sync python -m compileall -q anycost backend storage trainer tests/support
 
 frontend:
 	@if [ -f frontend/package.json ]; then \

@@ -216,6 +216,20 @@ def _takes_any_text(schema: dict) -> bool:
     return any({k: v for k, v in o.items() if k not in _DOCS} in _ANY_TEXT for o in options)
 
 
+def _valid_as_text(schema: dict, text: str) -> bool:
+    """Whether `text`, as a form field carries it, meets one of the field's string schemas
+    (their maxLength, pattern, enum…): a number the fuzzer typed as the "invalid" value of a
+    text field arrives as text such as "-1.1e-136", which a string field within its maxLength
+    takes as it is."""
+    import jsonschema
+
+    options = schema.get("anyOf", [schema])
+    return any(
+        o.get("type") == "string" and jsonschema.Draft202012Validator(o).is_valid(text)
+        for o in options
+    )
+
+
 def _text_schema(case, location, name: str | None) -> dict | None:
     """The schema of the query parameter or form field `name`, or None if it is neither."""
     from schemathesis.core.parameters import ParameterLocation
@@ -272,7 +286,8 @@ def _sent_form_fields(response) -> dict[str, str] | None:
 def _form_as_sent_is_valid(case, failure, response) -> bool:
     """Whether every form field the failure names is valid as the server received it: absent
     or empty (and optional: an object value is serialised as fields of other names, and an empty
-    field is "not given" in a form, as FastAPI reads it) or text the field takes as it is."""
+    field is "not given" in a form, as FastAPI reads it) or text that meets the field's string
+    schema as it is."""
     sent = _sent_form_fields(response)
     named = re.findall(r"at /properties/(\w+)", getattr(failure, "message", "") or "")
     if sent is None or not named:
@@ -286,7 +301,7 @@ def _form_as_sent_is_valid(case, failure, response) -> bool:
         if name not in sent or sent[name] == "":
             if name in required:
                 return False
-        elif not _takes_any_text(properties.get(name, {})):
+        elif not _valid_as_text(properties.get(name, {}), sent[name]):
             return False
     return True
 

@@ -100,3 +100,37 @@ def test_form_fields_are_judged_as_the_server_received_them() -> None:
     assert fuzz._sent_form_fields(response) == {"metadata": "{}", "\x06A": "x", "kind": ""}
     json_request = requests.Request("POST", "http://127.0.0.1:1/x", json={"a": 1}).prepare()
     assert fuzz._sent_form_fields(type("Response", (), {"request": json_request})()) is None
+
+
+def test_a_form_field_is_valid_when_its_text_meets_the_fields_string_schema() -> None:
+    """A number the fuzzer sent as a text field's "invalid" value arrives as text: within the
+    field's maxLength it is valid data, over it (or outside an enum) the failure stays."""
+    from types import SimpleNamespace
+
+    import requests
+
+    kind = {"type": "string", "maxLength": 64, "title": "Kind"}
+    assert fuzz._valid_as_text(kind, "-1.1575462828810814e-136")
+    assert not fuzz._valid_as_text(kind, "x" * 65)
+    assert not fuzz._valid_as_text({"enum": ["step", "wall_time"], "type": "string"}, "5")
+    assert fuzz._valid_as_text({"anyOf": [{"type": "string"}, {"type": "null"}]}, "false")
+    assert not fuzz._valid_as_text({"type": "integer"}, "5")  # only string schemas judge text
+
+    form = SimpleNamespace(
+        media_type=fuzz.FORM,
+        validation_schema={"properties": {"kind": kind, "path": {"type": "string"}}},
+    )
+    case = SimpleNamespace(operation=SimpleNamespace(body=[form]))
+
+    def judged(kind_text: str) -> bool:
+        sent = requests.Request(
+            "POST", "http://127.0.0.1:1/api/runs/1/artifacts",
+            data={"kind": kind_text, "path": "false"}, files={"file": ("f", b"\x00")},
+        ).prepare()  # fmt: skip
+        failure = SimpleNamespace(
+            message="violates `type` at /properties/kind, violates `anyOf` at /properties/path"
+        )
+        return fuzz._form_as_sent_is_valid(case, failure, SimpleNamespace(request=sent))
+
+    assert judged("-1.1575462828810814e-136")  # what the server received is valid: dropped
+    assert not judged("x" * 65)  # over maxLength as sent: a real finding, kept
