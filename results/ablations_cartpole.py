@@ -349,6 +349,12 @@ READINGS: list[str] = [
     "force along the way the constraint should (the reward still above r̄ = 0.9 at −3 and −4, "
     "under it at −2), on one seed whose last-half figures swing by 2–10× between evaluations "
     "(−4: 2.79, 0.28, 0.29, 0.55 N at 70k–100k); not adopted without a second seed.",
+    "Their second seed (--first-seed 1, 21 min each side by side): −4 0.796 / 0.881 (last half "
+    "under the bound), 1.24 / 0.32 N; −3 0.810 / 0.954, 1.44 / 0.33 N, against the preset's seed "
+    "1 (0.829 / 0.945, 1.30 / 0.13 N). Over seeds 0 and 1: −4 0.809 reward, 1.22 / 0.44 N; −3 "
+    "0.811, 1.40 / 0.27 N; the preset (−5) 0.831, 1.42 / 0.47 N. The floor buys at most 15 % "
+    "less force over the episode for 0.02 less reward (the full-episode target, ≥ 0.85, moves "
+    "further off) and −4 broke the bound on seed 1: not adopted, λ'_min stays −5.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
