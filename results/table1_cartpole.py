@@ -80,8 +80,8 @@ def specs(
 
 LEARNER_KEYS = (
     "num_samples", "batch_size", "seq_len", "policy_lr", "critic_lr", "epsilon_mean",
-    "epsilon_cov", "epsilon_cov_final", "epsilon_cov_after", "policy_lr_final", "policy_lr_after", "policy_lr_kl_adapt",
-    "retrace", "cost_loss_weight", "compile",
+    "epsilon_cov", "epsilon_cov_final", "epsilon_cov_after", "policy_lr_final", "policy_lr_after",
+    "policy_lr_kl_adapt", "retrace", "cost_loss_weight", "compile",
 )  # fmt: skip
 """Hyperparameters the table is labelled with: presets change between sittings."""
 
