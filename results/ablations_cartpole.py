@@ -169,6 +169,17 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
                          ["--policy-lr-kl-adapt", "--lambda-min", "-3"]),
     "kl+lambda_min_-4": ("the KL-adapted preset with λ'_min = −4 (reward weight ≥ σ(−4) = 0.018)",
                          ["--policy-lr-kl-adapt", "--lambda-min", "-4"]),
+    # The floors trade reward for force as a constraint should, but every constrained run still
+    # spends most of its force in the swing-up, where no action reaches V̄_r = 90: λ' sits at
+    # λ'_max there and the cost is ignored (the full-episode penalty is 3.4× the last half's).
+    # Sec. III-B allows a state-dependent bound; V̄(s) = min(V̄_r, max_a Q_r(s, a) − δ) asks
+    # there for a policy within δ of its best sampled action and leaves V̄_r where one clears it.
+    "kl+bound_slack_1": ("the KL-adapted preset with the state-dependent bound "
+                         "V̄(s) = min(V̄_r, max_a Q_r − 1)",
+                         ["--policy-lr-kl-adapt", "--bound-slack", "1"]),
+    "kl+bound_slack_4": ("the KL-adapted preset with the state-dependent bound "
+                         "V̄(s) = min(V̄_r, max_a Q_r − 4)",
+                         ["--policy-lr-kl-adapt", "--bound-slack", "4"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # Each row keeps the policy rate it was measured with, whatever the preset says now: the rows

@@ -292,6 +292,10 @@ class TrainConfig(BaseModel):
     """ε of the λ' clamp: (exp(λ'_max) + 1)⁻¹ = ε"""
     lambda_min: float = Field(-5.0, ge=-100, le=100)
     """lower clamp λ'_min of the log multiplier"""
+    bound_slack: float | None = Field(None, gt=0, le=1e4)
+    """state-dependent bound V̄(s) = min(V̄_r, max_a Q_r(s, a) − bound_slack) on λ' (None: the
+    fixed V̄_r): where no action meets V̄_r, as in cartpole's swing-up, λ' then weighs the cost
+    too instead of sitting at λ'_max (issue 14)"""
     grad_clip: float = Field(40.0, gt=0, le=1e6)
     """gradient norm clip for critic and policy"""
 
@@ -372,6 +376,8 @@ class TrainConfig(BaseModel):
         spec = self.spec
         if self.lambda_min >= self.lambda_max:
             raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
+        if self.bound_slack is not None and not self.learns_lambda:
+            raise ValueError(f"bound_slack: only the constrained methods learn λ' ({self.method})")
         if self.init_std > self.max_std:
             raise ValueError("init_std: must not exceed max_std")
         if self.epsilon_cov_after > 0 and self.epsilon_cov_final is None:
@@ -434,6 +440,10 @@ class TrainConfig(BaseModel):
     @property
     def spec(self) -> TaskSpec:
         return get_spec(self.task)
+
+    @property
+    def learns_lambda(self) -> bool:
+        return self.method in ("constrained", "constrained-global")
 
     @property
     def needs_bound(self) -> bool:

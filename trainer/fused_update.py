@@ -42,6 +42,8 @@ def fused_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
         q_samples = L.target_critic.q_from_features(feat_old.unsqueeze(0), samples)
         q_target = L.target_critic.q_from_features(feat_old[:-1], b["action"])
         v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
+        if v_bar is not None:  # V̄(s), fixed unless bound_slack is set
+            v_bar = losses.state_bound(v_bar, q_samples[:, :-1, ..., 0], cfg.bound_slack)
         log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
         traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)
         used = traces if cfg.retrace else torch.ones_like(traces)
@@ -87,7 +89,7 @@ def fused_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
 
     aux = dict(
         lam=lam, lam_raw=lam_raw, margin=None if v_bar is None else v_ext[:-1, ..., 0] - v_bar,
-        loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
+        v_bar=v_bar, loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
         kl_mean=kl_mean, kl_cov=kl_cov, weights=weights[:, 0], q_policy=q_policy, std=std,
         mean=mean, alpha_mean=alpha_mean, alpha_cov=alpha_cov, loss_policy=loss_policy,
     )  # fmt: skip

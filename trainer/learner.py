@@ -162,6 +162,8 @@ def plain_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
     x, x_ext, r_bar, v_bar = L.inputs(b)
     # Critic update (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
     old = target_pass(L, x_ext)
+    if v_bar is not None:  # V̄(s), fixed unless bound_slack is set
+        v_bar = losses.state_bound(v_bar, old.q[:, :-1, ..., 0], L.cfg.bound_slack)
     targets, traces = policy_evaluation_targets(L, b, x, old, r_bar)  # Eq. 7
     loss_q, q = critic_loss(L, x, b, targets)
     v_r = old.q[:, :-1, ..., 0].mean(0)  # E_π Q'_r(s_t, ·)
@@ -183,7 +185,7 @@ def plain_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
     )
     aux = dict(
         lam=lam, lam_raw=lam_raw, margin=None if v_bar is None else v_r - v_bar,
-        loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
+        v_bar=v_bar, loss_lam=loss_lam, loss_q=loss_q, q=q, targets=targets, traces=traces,
         kl_mean=kl_mean, kl_cov=kl_cov, weights=weights, q_policy=q_policy, std=std,
         mean=mean, alpha_mean=L.duals.alpha_mean, alpha_cov=L.duals.alpha_cov,
         loss_policy=loss_policy,
@@ -350,6 +352,7 @@ class Learner:
             metrics.update(
                 self._lambda_metrics(aux["lam"], aux["lam_raw"], aux["margin"], aux["loss_lam"])
             )
+            metrics["lagrange/bound_mean"] = aux["v_bar"].mean().item()  # V̄(s) (bound_slack)
         q, targets = aux["q"], aux["targets"]
         metrics.update(
             {

@@ -47,6 +47,22 @@ def lambda_bounds(epsilon: float, lambda_min: float) -> tuple[float, float]:
     return lambda_min, math.log(1.0 / epsilon - 1.0)
 
 
+def state_bound(
+    v_bar: torch.Tensor, q_r_samples: torch.Tensor, slack: float | None
+) -> torch.Tensor:
+    """V̄(s) = min(V̄_r, max_i Q_r(s, a_i) − δ), a_i ~ π_old: the state-dependent lower bound
+    Sec. III-B allows ("the lower bound can also be made state-dependent").
+
+    A fixed V̄_r cannot be met where no action reaches it (cartpole's swing-up, where the bound's
+    V̄_r = 90 lies above every return), so λ' sits at λ'_max there and the cost is ignored. Capped
+    at the best sampled action's return less the slack δ, the bound asks there for a policy
+    within δ of the best it knows, and leaves V̄_r wherever an action clears V̄_r + δ. ``slack``
+    None: the fixed V̄_r. ``q_r_samples`` is [N, ...] (target critic, no gradient)."""
+    if slack is None:
+        return v_bar
+    return torch.minimum(v_bar, q_r_samples.max(0).values - slack)
+
+
 def constrained_q(
     q_r: torch.Tensor, q_c: torch.Tensor, v_bar: torch.Tensor | float, lam: torch.Tensor
 ) -> torch.Tensor:

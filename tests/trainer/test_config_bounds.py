@@ -108,3 +108,9 @@ def test_booleans_are_not_numbers() -> None:
             TrainConfig.model_validate({field: True})
         assert e.value.errors()[0]["loc"] == (field,)
     assert TrainConfig.model_validate({"record_rollouts": True}).record_rollouts
+
+
+def test_a_bound_slack_without_a_learned_lambda_is_refused_naming_the_field() -> None:
+    with pytest.raises(ValidationError, match="bound_slack: only the constrained methods"):
+        TrainConfig(method="unconstrained", bound_slack=1.0)
+    assert TrainConfig(method="constrained", bound_slack=1.0).bound_slack == 1.0

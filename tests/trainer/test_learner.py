@@ -48,6 +48,8 @@ VARIANTS = {
         retrace=None, cost_loss_weight=None, cost_scale=10.0, exact_immediate_cost=True
     ),
     "exact-cost-retrace": dict(exact_immediate_cost=True),
+    # the state-dependent bound V̄(s) = min(V̄_r, max_a Q_r − δ), a slack inside Q_r's spread
+    "state-bound": dict(bound_slack=0.05),
     # λ' in its own optimiser at its own rate
     "lambda-lr": dict(lambda_lr=1e-4),
 }

@@ -267,3 +267,28 @@ def test_critic_loss_weights_each_head():
     assert losses.critic_loss(q, targets).item() == pytest.approx(1 + 100)
     weighted = losses.critic_loss(q, targets, torch.tensor([1.0, 1e-2]))
     assert weighted.item() == pytest.approx(1 + 1)
+
+
+def test_the_state_bound_is_the_best_sampled_return_less_the_slack_where_that_is_below_v_bar():
+    # Two states: a swing-up state whose best sampled action reaches 40 (V̄_r = 90 unreachable),
+    # and a balance state whose best reaches 98 (V̄_r + δ cleared: the fixed bound stays).
+    q_r = torch.tensor([[30.0, 97.0], [40.0, 98.0], [35.0, 96.0]])  # [N samples, states]
+    v_bar = torch.full((2,), 90.0)
+    torch.testing.assert_close(losses.state_bound(v_bar, q_r, 2.0), torch.tensor([38.0, 90.0]))
+    assert losses.state_bound(v_bar, q_r, None) is v_bar  # no slack: the fixed V̄_r
+
+
+def test_lambda_falls_in_a_state_whose_policy_is_within_the_slack_of_its_best_action():
+    # The swing-up state above: E_π Q_r = 35 breaks the fixed V̄_r = 90 by 55, so λ' would rise
+    # to λ'_max and the cost be ignored; against V̄(s) = 40 − 6 = 34 the bound holds and λ' falls.
+    lam_min, lam_max = losses.lambda_bounds(1e-3, -3.0)
+    raw = torch.full((1,), 2.0, requires_grad=True)
+    q_best = torch.tensor([[30.0], [40.0], [35.0]])
+    bound = losses.state_bound(torch.full((1,), 90.0), q_best, 6.0)
+    loss, _ = losses.lambda_loss(raw, torch.tensor([35.0]), bound, lam_min, lam_max)
+    loss.backward()
+    assert raw.grad.item() > 0  # descent lowers λ'
+    raw.grad = None
+    loss, _ = losses.lambda_loss(raw, torch.tensor([35.0]), 90.0, lam_min, lam_max)
+    loss.backward()
+    assert raw.grad.item() < 0  # against the fixed bound it rises
