@@ -174,12 +174,19 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     # λ'_max there and the cost is ignored (the full-episode penalty is 3.4× the last half's).
     # Sec. III-B allows a state-dependent bound; V̄(s) = min(V̄_r, max_a Q_r(s, a) − δ) asks
     # there for a policy within δ of its best sampled action and leaves V̄_r where one clears it.
-    "kl+bound_slack_1": ("the KL-adapted preset with the state-dependent bound "
-                         "V̄(s) = min(V̄_r, max_a Q_r − 1)",
-                         ["--policy-lr-kl-adapt", "--bound-slack", "1"]),
-    "kl+bound_slack_4": ("the KL-adapted preset with the state-dependent bound "
-                         "V̄(s) = min(V̄_r, max_a Q_r − 4)",
-                         ["--policy-lr-kl-adapt", "--bound-slack", "4"]),
+    # Screened from the start (δ = 1 and 4, stopped at 10k): before the swing-up is learned Q_r
+    # is flat in the action (max − mean over the 20 samples ≈ 0.1 at 10k), every state met its
+    # V̄(s), λ' sat at λ'_min in 100 % of the batch and the policy minimised the cost alone. So
+    # the state bound starts at 50k, where the preset swings up; δ per state adds up along the
+    # swing-up's ~100 steps, so small slacks.
+    "kl+bound_slack_0.2_at_50k": ("the KL-adapted preset with the state-dependent bound "
+                                  "V̄(s) = min(V̄_r, max_a Q_r − 0.2) from env step 50k",
+                                  ["--policy-lr-kl-adapt", "--bound-slack", "0.2",
+                                   "--bound-slack-after", "50000"]),
+    "kl+bound_slack_1_at_50k": ("the KL-adapted preset with the state-dependent bound "
+                                "V̄(s) = min(V̄_r, max_a Q_r − 1) from env step 50k",
+                                ["--policy-lr-kl-adapt", "--bound-slack", "1",
+                                 "--bound-slack-after", "50000"]),
 }  # fmt: skip
 """name → (what it tests, trainer options on top of the preset)"""
 # Each row keeps the policy rate it was measured with, whatever the preset says now: the rows

@@ -296,6 +296,10 @@ class TrainConfig(BaseModel):
     """state-dependent bound V̄(s) = min(V̄_r, max_a Q_r(s, a) − bound_slack) on λ' (None: the
     fixed V̄_r): where no action meets V̄_r, as in cartpole's swing-up, λ' then weighs the cost
     too instead of sitting at λ'_max (issue 14)"""
+    bound_slack_after: int = Field(0, ge=0, le=MAX_STEPS)
+    """env step from which bound_slack applies. Before the swing-up is learned the critic's Q_r
+    is flat in the action, every state's policy lies within the slack of its best action, and
+    λ' would fall to λ'_min everywhere: the policy would minimise the cost alone"""
     grad_clip: float = Field(40.0, gt=0, le=1e6)
     """gradient norm clip for critic and policy"""
 
@@ -378,6 +382,8 @@ class TrainConfig(BaseModel):
             raise ValueError(f"lambda_min: must be below λ'_max = {self.lambda_max:.3f}")
         if self.bound_slack is not None and not self.learns_lambda:
             raise ValueError(f"bound_slack: only the constrained methods learn λ' ({self.method})")
+        if self.bound_slack_after > 0 and self.bound_slack is None:
+            raise ValueError("bound_slack_after: needs bound_slack (the slack to apply)")
         if self.init_std > self.max_std:
             raise ValueError("init_std: must not exceed max_std")
         if self.epsilon_cov_after > 0 and self.epsilon_cov_final is None:
@@ -471,6 +477,10 @@ class TrainConfig(BaseModel):
         if self.epsilon_cov_final is not None and env_steps >= self.epsilon_cov_after:
             return self.epsilon_cov_final
         return self.epsilon_cov
+
+    def bound_slack_at(self, env_steps: int) -> float | None:
+        """The state-dependent bound's slack δ in force at ``env_steps`` (None: fixed V̄_r)."""
+        return self.bound_slack if env_steps >= self.bound_slack_after else None
 
     def policy_lr_at(self, env_steps: int, std: float | None = None) -> float:
         """The policy's Adam learning rate in force at ``env_steps``, where the policy's mean

@@ -43,7 +43,7 @@ def fused_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
         q_target = L.target_critic.q_from_features(feat_old[:-1], b["action"])
         v_ext = q_samples.mean(0)  # E_π Q'(s, ·)
         if v_bar is not None:  # V̄(s), fixed unless bound_slack is set
-            v_bar = losses.state_bound(v_bar, q_samples[:, :-1, ..., 0], cfg.bound_slack)
+            v_bar = losses.state_bound(v_bar, q_samples[:, :-1, ..., 0], L.bound_slack)
         log_pi = losses.gaussian_log_prob(b["action"], mean_old[:-1], std_old[:-1])
         traces = cfg.retrace_lambda * (log_pi - b["logp"]).exp().clamp(max=1.0)
         used = traces if cfg.retrace else torch.ones_like(traces)

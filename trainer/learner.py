@@ -163,7 +163,7 @@ def plain_losses(L: Learner, b: dict[str, torch.Tensor]) -> UpdateLosses:
     # Critic update (lines 5–10): Σ_i L(ψ_i, φ) + β·L(ψ_λ, φ).
     old = target_pass(L, x_ext)
     if v_bar is not None:  # V̄(s), fixed unless bound_slack is set
-        v_bar = losses.state_bound(v_bar, old.q[:, :-1, ..., 0], L.cfg.bound_slack)
+        v_bar = losses.state_bound(v_bar, old.q[:, :-1, ..., 0], L.bound_slack)
     targets, traces = policy_evaluation_targets(L, b, x, old, r_bar)  # Eq. 7
     loss_q, q = critic_loss(L, x, b, targets)
     v_r = old.q[:, :-1, ..., 0].mean(0)  # E_π Q'_r(s_t, ·)
@@ -242,6 +242,9 @@ class Learner:
         # torch.optim.Adam(fused=True)'s kernel without torch.optim (trainer/adam.py says why)
         self.policy_opt = FusedAdam(self.policy.parameters(), lr=cfg.policy_lr)
         self.policy_lr = cfg.policy_lr  # in force (it may be scheduled: set_policy_lr)
+        # the state-dependent bound's δ in force (bound_slack_at; None: the fixed V̄_r). A
+        # float or None read by the update: torch.compile traces it again once, when it is set
+        self.bound_slack: float | None = cfg.bound_slack_at(0)
         self.policy_lr_unscaled = cfg.policy_lr  # the schedule's, before policy_lr_kl_adapt
         # mean policy std of the latest metrics update (before the first: the initial std)
         self.std_seen: float = cfg.init_std

@@ -286,6 +286,7 @@ class Trainer:
         # read from the env step each time, so a resumed run takes up the bound where it was
         self.learner.duals.epsilon_cov = self.cfg.epsilon_cov_at(self.env_steps)
         self.learner.set_policy_lr(self.cfg.policy_lr_at(self.env_steps, self.learner.std_seen))
+        self.learner.bound_slack = self.cfg.bound_slack_at(self.env_steps)
         with self._timed("learn"):
             for _ in range(owed):
                 want = self._means.n == 0 or (self.learner.updates + 1) % METRICS_EVERY == 0

@@ -114,3 +114,10 @@ def test_a_bound_slack_without_a_learned_lambda_is_refused_naming_the_field() ->
     with pytest.raises(ValidationError, match="bound_slack: only the constrained methods"):
         TrainConfig(method="unconstrained", bound_slack=1.0)
     assert TrainConfig(method="constrained", bound_slack=1.0).bound_slack == 1.0
+    with pytest.raises(ValidationError, match="bound_slack_after: needs bound_slack"):
+        TrainConfig(method="constrained", bound_slack_after=50_000)
+
+
+def test_the_state_bound_applies_from_its_env_step_on() -> None:
+    cfg = TrainConfig(method="constrained", bound_slack=0.5, bound_slack_after=50_000)
+    assert [cfg.bound_slack_at(n) for n in (0, 49_999, 50_000, 90_000)] == [None, None, 0.5, 0.5]
