@@ -36,9 +36,17 @@ setup:
 	$(UV) sync --frozen --compile-bytecode
 	$(UV) run --no-sync python -m compileall -q anycost backend storage trainer tests/support
 
+# Installs and builds only what is out of date (a clean clone does both; a second `make test` in
+# the same checkout saves their ~10 s): npm ci when package-lock.json is newer than the install
+# it made, the build when anything it reads (src/, the config, the lock, results/paper.json) is
+# newer than dist/index.html.
+FRONTEND_INPUTS := src index.html vite.config.ts tsconfig.json package-lock.json ../results/paper.json
 frontend:
-	@if [ -f frontend/package.json ]; then \
-		cd frontend && $(NPM) ci --no-audit --no-fund --loglevel=error && $(NPM) run build --silent; \
+	@if [ -f frontend/package.json ]; then cd frontend && \
+		{ [ node_modules/.package-lock.json -nt package-lock.json ] || \
+			$(NPM) ci --no-audit --no-fund --loglevel=error; } && \
+		{ [ -f dist/index.html ] && [ -z "$$(find $(FRONTEND_INPUTS) -newer dist/index.html | head -1)" ] || \
+			$(NPM) run build --silent; }; \
 	fi
 
 # The frontend's checks (tsc --noEmit, prettier --check) need its node_modules: npm ci if missing.

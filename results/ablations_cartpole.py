@@ -373,6 +373,17 @@ READINGS: list[str] = [
     "0.811, 1.40 / 0.27 N; the preset (−5) 0.831, 1.42 / 0.47 N. The floor buys at most 15 % "
     "less force over the episode for 0.02 less reward (the full-episode target, ≥ 0.85, moves "
     "further off) and −4 broke the bound on seed 1: not adopted, λ'_min stays −5.",
+    "A state-dependent bound V̄(s) = min(V̄_r, max_a Q_r(s, a) − δ) on λ' (bound_slack; Sec. "
+    "III-B allows a bound per state), meant for the swing-up states where no action can meet "
+    "V̄_r = 90 and λ' sat at λ'_max with the cost ignored. From the start (δ = 1 and 4, stopped at "
+    "10k, not tabulated) Q_r was still flat in the action (max − mean over the sampled actions "
+    "≈ 0.1), every state met its bound, λ' sat at λ'_min in the whole batch and the policy "
+    "minimised the cost alone. From env step 50k (kl+bound_slack_1_at_50k, "
+    "kl+bound_slack_0.2_at_50k; seed 0, 100k, 15 min each side by side; the preset's seed 0 to "
+    "the digit up to 50k) both lost the balance within 10k steps (policy mean 0.40 and 0.14 at "
+    "60k, 0.00 at 100k) while the bound's batch mean (lagrange/bound_mean) fell with the critic, "
+    "90 → 60 at 60k → 48–51 at 70k: a bound read off the current Q_r follows the policy down and "
+    "never asks for the reward back. Not adopted; the option stays, off by default.",
 ]
 """What the measurements say, written after reading the tables (each figure from them)."""
 
