@@ -59,7 +59,8 @@ def run_result(book: RunBook, key: str, run_id: int) -> dict:
 
 CONFIG_SHOWN = (
     "epsilon_mean", "epsilon_cov", "retrace", "seq_len", "replay_size", "cost_loss_weight",
-    "cost_scale", "lambda_antiwindup", "bound_slack", "bound_slack_after", "target_update_period", "steps", "seed",
+    "cost_scale", "lambda_antiwindup", "bound_slack", "bound_slack_after",
+    "target_update_period", "steps", "seed",
 )  # fmt: skip
 
 
