@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from support.aio import run_in_own_loop
 
 from backend.services.live import LiveHub, Message
 from storage import Store
@@ -34,7 +35,7 @@ def test_one_poll_fans_out_by_run(db_url: str, tmp_path: Path) -> None:
         return drain(only_a.queue), drain(every.queue)
 
     try:
-        got_a, got_all = asyncio.run(scenario())
+        got_a, got_all = run_in_own_loop(scenario())
     finally:
         store.close()
     assert [(m.event, m.run_id) for m in got_a] == [("metrics", a)]
@@ -58,7 +59,7 @@ def test_slow_subscriber_gets_a_resync_and_others_continue(db_url: str, tmp_path
         return drain(slow.queue), received, len(hub._subs)
 
     try:
-        slow_msgs, fast_msgs, still_subscribed = asyncio.run(scenario())
+        slow_msgs, fast_msgs, still_subscribed = run_in_own_loop(scenario())
     finally:
         store.close()
     # the backlog went, one resync took its place, and what came after it follows
@@ -96,7 +97,7 @@ def test_a_reader_that_never_reads_costs_at_most_its_byte_bound(
         return peaks, msgs, fast_got, polls, stalled.queued_bytes
 
     try:
-        peaks, msgs, fast_got, polls, left = asyncio.run(scenario())
+        peaks, msgs, fast_got, polls, left = run_in_own_loop(scenario())
         # unread: the first poll's output (larger than the bound), then never over the bound
         assert min(polls) > bound and peaks[0] == polls[0]
         assert max(peaks[1:]) <= bound and left == 0
@@ -140,7 +141,7 @@ def test_a_rewound_run_sends_its_subscribers_a_resync(db_url: str, tmp_path: Pat
         return drain(sub.queue)
 
     try:
-        msgs = asyncio.run(scenario())
+        msgs = run_in_own_loop(scenario())
     finally:
         store.close()
     assert [(m.event, json.loads(m.data)) for m in msgs if m is not None] == [
@@ -164,7 +165,7 @@ def test_nothing_is_replayed_after_everyone_left(db_url: str, tmp_path: Path) ->
         return drain(again.queue)
 
     try:
-        msgs = asyncio.run(scenario())
+        msgs = run_in_own_loop(scenario())
     finally:
         store.close()
     assert [json.loads(m.data)["series"]["k"]["step"] for m in msgs] == [[2]]
