@@ -157,13 +157,22 @@ DB_PASSWORD = "pw-7f3a-must-not-leak"
 """the password in `pg_url_with_password` (the test server's trust auth accepts any)"""
 
 
-@pytest.fixture
-def pg_url_with_password(pg_databases: PostgresDatabases) -> str:
-    """A migrated PostgreSQL database of the test's own whose URL carries DB_PASSWORD."""
+@pytest.fixture(scope="session")
+def _pg_url_for_secrets(pg_databases: PostgresDatabases) -> str:
     url = make_url(pg_databases.create()).set(password=DB_PASSWORD)
     url = url.render_as_string(hide_password=False)
     upgrade(url)
     return url
+
+
+@pytest.fixture
+def pg_url_with_password(_pg_url_for_secrets: str) -> str:
+    """A migrated, empty PostgreSQL database whose URL carries DB_PASSWORD: one per session (not
+    pg_url, so the tests that hand it to trainers and viewers share it only with each other),
+    emptied before each test. Not one per test: PostgreSQL's DROP DATABASE of a database that
+    was written waits for a checkpoint (~1 s each here), which the session's end paid in a row."""
+    _truncate(_pg_url_for_secrets)
+    return _pg_url_for_secrets
 
 
 def cmdlines_showing(secret: str) -> dict[int, str]:
@@ -188,12 +197,35 @@ def secret_in_cmdlines() -> Callable[[str], dict[int, str]]:
     return cmdlines_showing
 
 
+@pytest.fixture(scope="session")
+def _pg_scratch_url(pg_databases: PostgresDatabases) -> str:
+    return pg_databases.create()
+
+
+def _drop_schema(url: str) -> bool:
+    """Empty `url` down to a bare `public` schema (tables, types, sequences and alembic's version
+    table gone, as in a new database); False when a connection left open holds a lock on it."""
+    import psycopg
+
+    try:
+        with psycopg.connect(_admin_conninfo(url), autocommit=True) as conn:
+            conn.execute("SET lock_timeout = '5s'")
+            conn.execute("DROP SCHEMA public CASCADE")
+            conn.execute("CREATE SCHEMA public")
+    except psycopg.errors.LockNotAvailable:
+        return False
+    return True
+
+
 @pytest.fixture(params=["sqlite", "postgresql"])
 def empty_db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
-    """A database with no schema at all (for migration tests)."""
+    """A database with no schema at all (for migration tests). For PostgreSQL one database per
+    session, its schema dropped before each test (a new database only when that is blocked):
+    see `pg_url_with_password` for what a database per test cost."""
     if request.param == "sqlite":
         return f"sqlite:///{tmp_path / 'empty.db'}"
-    return request.getfixturevalue("pg_databases").create()
+    url = request.getfixturevalue("_pg_scratch_url")
+    return url if _drop_schema(url) else request.getfixturevalue("pg_databases").create()
 
 
 @pytest.fixture
