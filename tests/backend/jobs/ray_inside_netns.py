@@ -46,9 +46,11 @@ def ray_head(tmp_path: Path) -> Iterator[str]:
 def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., TestClient]) -> None:
     from ray.job_submission import JobStatus, JobSubmissionClient
 
+    # A grace of 8 s: the trainer checkpoints on SIGTERM in well under a second, and a job Ray
+    # holds PENDING is recorded cancelled only when the grace has passed (the last step below).
     client = make_client(
         executor="ray", ray_address=ray_head, ray_python=sys.executable, max_jobs=2,
-        cancel_grace=20.0,
+        cancel_grace=8.0,
     )  # fmt: skip
     ray = JobSubmissionClient(ray_head)
 
