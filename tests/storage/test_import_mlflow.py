@@ -8,18 +8,18 @@ import shutil
 from pathlib import Path
 
 import pytest
+from support import optional
 
 from storage import Store
 from storage.importers.mlflow import import_mlflow
 from storage.tracker import Tracker
 
-mlflow = pytest.importorskip("mlflow")
 pytestmark = pytest.mark.timeout(180)  # MLflow creates its SQLite schema with ~30 migrations
 
 
 def write_mlflow_store(uri: str) -> dict[str, str]:
     """Two experiments as an MLflow user leaves them: finished, failed and still-running runs."""
-    client = mlflow.tracking.MlflowClient(tracking_uri=uri)
+    client = optional.mlflow().tracking.MlflowClient(tracking_uri=uri)
     ids = {}
     sweep = client.create_experiment("alpha-sweep")
     for alpha, status in ((0.001, "FINISHED"), (0.1, "FAILED")):
@@ -47,7 +47,7 @@ def empty_mlflow_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """An MLflow SQLite store with its schema made (MLflow runs ~40 migrations on a new file,
     seconds each test would otherwise pay), copied by every test that writes one."""
     db = tmp_path_factory.mktemp("mlflow") / "empty.db"
-    mlflow.tracking.MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
+    optional.mlflow().tracking.MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
     return db
 
 

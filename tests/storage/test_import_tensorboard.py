@@ -7,13 +7,12 @@ import struct
 from pathlib import Path
 
 import pytest
+from support import optional
 
 from storage import Store
 from storage.importers.tensorboard import import_dir
 from storage.importers.tfevents import EventFileError, read_run_dir
 from storage.tracker import Tracker
-
-torch_tb = pytest.importorskip("torch.utils.tensorboard")
 
 
 @pytest.fixture
@@ -21,13 +20,13 @@ def logdir(tmp_path: Path) -> Path:
     """Two runs as a PyTorch script writes them: one with hparams (PyTorch puts them in a
     timestamped child directory), one nested, with TF2-style tensor scalars."""
     root = tmp_path / "tb"
-    w = torch_tb.SummaryWriter(str(root / "lr-0.01"))
+    w = optional.tensorboard().SummaryWriter(str(root / "lr-0.01"))
     for step in range(0, 50, 10):
         w.add_scalar("train/loss", 1.0 / (step + 1), step, walltime=1_700_000_000 + step)
         w.add_scalar("eval/reward", 0.1 * step, step, walltime=1_700_000_000 + step)
     w.add_hparams({"lr": 0.01, "optimizer": "adam", "layers": 3}, {"hparam/final": 0.9})
     w.close()
-    w = torch_tb.SummaryWriter(str(root / "group" / "lr-0.1"))
+    w = optional.tensorboard().SummaryWriter(str(root / "group" / "lr-0.1"))
     for step in (5, 7):
         w.add_scalar("train/loss", 2.5 * step, step, new_style=True, double_precision=True)
     w.close()
@@ -134,7 +133,7 @@ def test_an_import_cut_short_is_marked_failed_and_imported_again(
 def test_a_metric_key_the_store_cannot_hold_is_left_out_and_said_so(
     tmp_path: Path, store: Store
 ) -> None:
-    w = torch_tb.SummaryWriter(str(tmp_path / "tb" / "run"))
+    w = optional.tensorboard().SummaryWriter(str(tmp_path / "tb" / "run"))
     w.add_scalar("k" * 300, 1.0, 0)
     w.add_scalar("loss", 0.5, 0)
     w.close()

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import httpx
 import pytest
+from support import optional
 from support.paths import REPO
 from support.patience import patient
 
 pytestmark = pytest.mark.slow  # the command in a process of its own; one test starts a server
-torch_tb = pytest.importorskip("torch.utils.tensorboard")
 
 
 def anycost(*args: str) -> subprocess.CompletedProcess:
@@ -25,7 +25,7 @@ def anycost(*args: str) -> subprocess.CompletedProcess:
 def logdir(tmp_path: Path) -> Path:
     root = tmp_path / "old-runs"
     for lr in (0.01, 0.1):
-        w = torch_tb.SummaryWriter(str(root / f"lr-{lr}"))
+        w = optional.tensorboard().SummaryWriter(str(root / f"lr-{lr}"))
         for step in range(3):
             w.add_scalar("loss", lr * step, step)
         w.add_hparams({"lr": lr}, {"hparam/loss": 2 * lr})
