@@ -118,7 +118,12 @@ def pg_url(pg_databases: PostgresDatabases) -> str:
 
 
 def _truncate(url: str) -> None:
-    """Empty every table but alembic's (found in the database, so new tables are included)."""
+    """Empty every table but alembic's (found in the database, so new tables are included) and
+    restart their id sequences, as TRUNCATE … RESTART IDENTITY would. DELETE, not TRUNCATE: on a
+    database of a few rows DELETE takes ~4 ms where TRUNCATE makes new files for every table
+    and index (~0.2–0.4 s), and some 250 tests start this way. Foreign keys are not checked while
+    it runs (session_replication_role, a superuser's setting: the test server's role is one);
+    where the role may not, TRUNCATE does it."""
     import psycopg
 
     with psycopg.connect(_admin_conninfo(url), autocommit=True) as conn:
@@ -129,7 +134,22 @@ def _truncate(url: str) -> None:
                 " WHERE schemaname = 'public' AND tablename <> 'alembic_version'"
             )
         ]
-        if tables:
+        sequences = [
+            name
+            for (name,) in conn.execute(
+                "SELECT sequencename FROM pg_sequences WHERE schemaname = 'public'"
+            )
+        ]
+        if not tables:
+            return
+        try:
+            with conn.transaction():
+                conn.execute("SET LOCAL session_replication_role = replica")
+                for table in tables:
+                    conn.execute(f"DELETE FROM {table}")
+                for sequence in sequences:
+                    conn.execute("SELECT setval(%s, 1, false)", (f'"{sequence}"',))
+        except psycopg.errors.InsufficientPrivilege:
             conn.execute(f"TRUNCATE {', '.join(tables)} RESTART IDENTITY CASCADE")
 
 
