@@ -49,15 +49,28 @@ def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., Tes
     # A grace of 8 s: the trainer checkpoints on SIGTERM in well under a second, and a job Ray
     # holds PENDING is recorded cancelled only when the grace has passed (the last step below).
     client = make_client(
-        executor="ray", ray_address=ray_head, ray_python=sys.executable, max_jobs=2,
+        executor="ray", ray_address=ray_head, ray_python=sys.executable, max_jobs=3,
         cancel_grace=8.0,
     )  # fmt: skip
     ray = JobSubmissionClient(ray_head)
 
-    # Two jobs at once (the head has 2 CPUs, one each): one to succeed, one to cancel. Each
-    # waits seconds on Ray's job driver and the trainer's imports; side by side they overlap.
+    # Three jobs at once. Two fit the head's 2 CPUs (one each): one to succeed, one to cancel;
+    # each waits seconds on Ray's job driver and the trainer's imports, so side by side they
+    # overlap. The third asks for more than the head has: 3 actors + the learner need 4 CPUs, so
+    # Ray holds it PENDING (our job stays "running": it is the cluster's to place) while the
+    # other two run — beside them, not after them, since it would only wait.
     job = client.post("/api/jobs", json={"config": tiny()}).json()
     job_to_cancel = client.post("/api/jobs", json={"config": long_job()}).json()
+    big = client.post("/api/jobs", json={"config": long_job(actors=3)}).json()
+    big_sid = wait_for(lambda: job_of(client, big["id"])["external_id"], 60, "the Ray submission")
+    big_submitted = time.monotonic()
+
+    # 5 s on, Ray still holds the big job PENDING, and cancel works on it: it is recorded
+    # cancelled once the grace has passed (checked last: the grace runs beside the other jobs)
+    time.sleep(max(0.0, 5 - (time.monotonic() - big_submitted)))
+    assert ray.get_job_status(big_sid) == JobStatus.PENDING
+    assert job_of(client, big["id"])["state"] == "running"
+    client.post(f"/api/jobs/{big['id']}/cancel")
 
     # the tiny job runs on the cluster to succeeded, its metrics in the store, its log copied
     done = wait_state(client, job["id"], ("succeeded", "failed", "cancelled"), timeout=200)
@@ -83,13 +96,6 @@ def test_ray_jobs_inside_namespace(ray_head: str, make_client: Callable[..., Tes
     assert arts.json()["data"], "the checkpoint written on SIGTERM"
     assert max(a["step"] for a in arts.json()["data"]) >= job_of(client, job["id"])["progress"]["steps_done"]  # fmt: skip
 
-    # resources reach Ray: 3 actors + the learner need 4 CPUs, the head has 2, so Ray holds the
-    # job PENDING (our job stays "running": it is the cluster's to place), and cancel still works
-    big = client.post("/api/jobs", json={"config": long_job(actors=3)}).json()
-    sid = wait_for(lambda: job_of(client, big["id"])["external_id"], 60, "the Ray submission")
-    time.sleep(5)
-    assert ray.get_job_status(sid) == JobStatus.PENDING
-    client.post(f"/api/jobs/{big['id']}/cancel")
     assert (
         wait_state(client, big["id"], ("cancelled", "failed"), timeout=60)["state"] == "cancelled"
     )
